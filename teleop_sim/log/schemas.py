@@ -1,0 +1,232 @@
+"""JSON Schemas of the log channels and the JSON codecs of their messages.
+
+Each channel's messages are UTF-8 JSON objects (``message_encoding`` ``json``) described by a JSON
+Schema (draft 2020-12, ``schema_encoding`` ``jsonschema``) stored in the MCAP Schema record, so any
+MCAP tool can decode them and a real robot stack can produce compatible logs.
+
+Units: positions and sizes in metres (ROS REP-103 frame: x forward, y left, z up; a box position
+is its centre), yaw in radians about +z, times in integer nanoseconds, sizes of data in bytes.
+
+Floats are rounded on encoding to :data:`FLOAT_DECIMALS` decimals (0.01 mm for metres, 1e-5 rad),
+far below any perception noise, which keeps the messages (and so the bytes on the link) compact.
+"""
+
+from __future__ import annotations
+
+import json
+from typing import Any, Sequence
+
+import numpy as np
+
+from inc3d.graph import Box, IncrementalUpdate, Relation, Scene, SceneObject
+from teleop_sim.log import topics
+
+#: Decimals kept for floats in encoded messages.
+FLOAT_DECIMALS = 5
+
+_DRAFT = "https://json-schema.org/draft/2020-12/schema"
+_INT = {"type": "integer"}
+_NS = {"type": "integer", "minimum": 0, "description": "integer nanoseconds"}
+_VEC3 = {"type": "array", "items": {"type": "number"}, "minItems": 3, "maxItems": 3}
+_BOX = {
+    "type": "object",
+    "description": "oriented box: centre (m), full size (m, object x/y/z), yaw (rad about +z)",
+    "properties": {"centre": _VEC3, "size": _VEC3, "yaw": {"type": "number"}},
+    "required": ["centre", "size", "yaw"],
+}
+_OBJECT = {
+    "type": "object",
+    "properties": {
+        "id": _INT,
+        "cls": {"type": "string", "description": "fine SG-FRONT class name"},
+        "box": _BOX,
+        "shape_feature": {"type": ["array", "null"], "items": {"type": "number"}},
+        "asset_id": {"type": ["string", "null"]},
+    },
+    "required": ["id", "cls", "box"],
+}
+_TRIPLE = {"type": "array", "items": _INT, "minItems": 3, "maxItems": 3,
+           "description": "[subject id, predicate index (0-based, inc3d.vocab.PREDICATES), object id]"}
+
+SCHEMAS: dict[str, dict] = {
+    "teleop_sim.RobotUpdate": {
+        "$schema": _DRAFT,
+        "title": "teleop_sim.RobotUpdate",
+        "description": "One incremental scene-graph update streamed by the robot (new nodes and edges).",
+        "type": "object",
+        "properties": {
+            "scene_id": {"type": "string"},
+            "step": {"type": "integer", "minimum": 0},
+            "sequence": {"type": "integer", "minimum": 0, "description": "robot send counter"},
+            "send_time_ns": _NS,
+            "new_objects": {"type": "array", "items": _OBJECT},
+            "new_relations": {"type": "array", "items": _TRIPLE},
+        },
+        "required": ["scene_id", "step", "sequence", "send_time_ns", "new_objects", "new_relations"],
+    },
+    "teleop_sim.LinkStats": {
+        "$schema": _DRAFT,
+        "title": "teleop_sim.LinkStats",
+        "description": "What the link did with one robot update (delivered or lost).",
+        "type": "object",
+        "properties": {
+            "stream": {"type": "string"},
+            "sequence": {"type": "integer", "minimum": 0},
+            "step": {"type": "integer", "minimum": 0},
+            "payload_bytes": {"type": "integer", "minimum": 0},
+            "wire_bytes": {"type": "integer", "minimum": 0,
+                           "description": "payload plus per-packet headers, first transmission"},
+            "packets": {"type": "integer", "minimum": 1},
+            "send_time_ns": _NS,
+            "arrival_time_ns": {"type": ["integer", "null"], "description": "null when lost"},
+            "delay_ns": {"type": ["integer", "null"], "description": "arrival - send; null when lost"},
+            "queue_delay_ns": {"type": ["integer", "null"],
+                               "description": "send to departure of the last packet from the bottleneck"},
+            "lost": {"type": "boolean"},
+            "lost_packets": {"type": "integer", "minimum": 0, "description": "packets lost on the air"},
+            "dropped_packets": {"type": "integer", "minimum": 0, "description": "packets dropped by the queue"},
+            "retransmissions": {"type": "integer", "minimum": 0, "description": "packets sent again"},
+        },
+        "required": ["stream", "sequence", "payload_bytes", "wire_bytes", "packets", "send_time_ns",
+                     "arrival_time_ns", "delay_ns", "lost", "lost_packets", "dropped_packets",
+                     "retransmissions"],
+    },
+    "teleop_sim.GroundTruth": {
+        "$schema": _DRAFT,
+        "title": "teleop_sim.GroundTruth",
+        "description": "The room as it really is: every object with its box, class, asset id and shape feature.",
+        "type": "object",
+        "properties": {
+            "scene_id": {"type": "string"},
+            "room_type": {"type": "string"},
+            "floor": {"type": "array", "items": {"type": "number"}, "minItems": 4, "maxItems": 4,
+                      "description": "xmin, ymin, xmax, ymax (m); the floor is z = 0"},
+            "objects": {"type": "array", "items": _OBJECT},
+            "relations": {"type": "array", "items": _TRIPLE},
+        },
+        "required": ["scene_id", "room_type", "floor", "objects", "relations"],
+    },
+    "teleop_sim.StreamFrames": {
+        "$schema": _DRAFT,
+        "title": "teleop_sim.StreamFrames",
+        "description": ("A batch of frames of a comparison stream (raw RGB-D, compressed RGB-D, point "
+                        "cloud) sent over an identical copy of the session's link. Arrays are per frame."),
+        "type": "object",
+        "properties": {
+            "stream": {"type": "string"},
+            "rate_hz": {"type": "number"},
+            "first_frame": {"type": "integer", "minimum": 0},
+            "frame_bytes": {"type": "array", "items": {"type": "integer"}},
+            "wire_bytes": {"type": "array", "items": {"type": "integer"}},
+            "packets": {"type": "array", "items": {"type": "integer"}},
+            "send_time_ns": {"type": "array", "items": {"type": "integer"}},
+            "arrival_time_ns": {"type": "array", "items": {"type": ["integer", "null"]}},
+            "lost": {"type": "array", "items": {"type": "boolean"}},
+        },
+        "required": ["stream", "rate_hz", "first_frame", "frame_bytes", "wire_bytes", "packets",
+                     "send_time_ns", "arrival_time_ns", "lost"],
+    },
+}
+
+
+def schema_bytes(name: str) -> bytes:
+    """The canonical UTF-8 JSON text of a schema (sorted keys; deterministic)."""
+    try:
+        return json.dumps(SCHEMAS[name], sort_keys=True, separators=(",", ":")).encode()
+    except KeyError:
+        raise KeyError(f"unknown schema {name!r}; expected one of: {', '.join(SCHEMAS)}") from None
+
+
+def schema_for_topic(topic: str) -> str:
+    """Schema name of a log topic; raises KeyError listing the topics."""
+    try:
+        return topics.SCHEMA_NAMES[topic]
+    except KeyError:
+        raise KeyError(f"unknown topic {topic!r}; expected one of: {', '.join(topics.TOPICS)}") from None
+
+
+def validate_message(schema_name: str, message: dict) -> None:
+    """Validate a decoded message against its JSON Schema (raises jsonschema.ValidationError)."""
+    import jsonschema
+
+    jsonschema.validate(message, SCHEMAS[schema_name])
+
+
+def dumps(obj: Any) -> bytes:
+    """Compact deterministic JSON bytes."""
+    return json.dumps(obj, separators=(",", ":"), allow_nan=False).encode()
+
+
+def _objects_to_json(objects: Sequence[SceneObject]) -> list[dict]:
+    """Encode objects with vectorised rounding (one numpy call per array, not per float)."""
+    if not objects:
+        return []
+    boxes = np.round(np.stack([np.concatenate([o.box.centre, o.box.size, [o.box.yaw]]) for o in objects]),
+                     FLOAT_DECIMALS).tolist()
+    out = []
+    for o, b in zip(objects, boxes):
+        f = o.shape_feature
+        out.append({
+            "id": o.id,
+            "cls": o.cls,
+            "box": {"centre": b[:3], "size": b[3:6], "yaw": b[6]},
+            "shape_feature": None if f is None else np.round(f.astype(np.float64), FLOAT_DECIMALS).tolist(),
+            "asset_id": o.asset_id,
+        })
+    return out
+
+
+def _object_from_json(d: dict) -> SceneObject:
+    b = d["box"]
+    return SceneObject(d["id"], d["cls"], Box(b["centre"], b["size"], b["yaw"]), d.get("shape_feature"),
+                       d.get("asset_id"))
+
+
+def encode_update(update: IncrementalUpdate, sequence: int, send_time_ns: int) -> bytes:
+    """JSON bytes of a ``teleop_sim.RobotUpdate`` message.
+
+    Args:
+        update: the incremental update.
+        sequence: robot send counter.
+        send_time_ns: robot send time, integer nanoseconds.
+    """
+    return dumps({
+        "scene_id": update.scene_id,
+        "step": int(update.step),
+        "sequence": int(sequence),
+        "send_time_ns": int(send_time_ns),
+        "new_objects": _objects_to_json(update.new_objects),
+        "new_relations": [[int(r.subject), int(r.predicate), int(r.object)] for r in update.new_relations],
+    })
+
+
+def decode_update(data: bytes | dict) -> tuple[IncrementalUpdate, int, int]:
+    """Decode a ``teleop_sim.RobotUpdate`` message -> (update, sequence, send_time_ns).
+
+    Raises KeyError, TypeError or ValueError on a malformed message.
+    """
+    d = json.loads(data) if isinstance(data, (bytes, bytearray, memoryview, str)) else data
+    update = IncrementalUpdate(
+        d["scene_id"], int(d["step"]),
+        [_object_from_json(o) for o in d["new_objects"]],
+        [Relation.from_list(r) for r in d["new_relations"]],
+    )
+    return update, int(d["sequence"]), int(d["send_time_ns"])
+
+
+def encode_scene(scene: Scene) -> bytes:
+    """JSON bytes of a ``teleop_sim.GroundTruth`` message."""
+    return dumps({
+        "scene_id": scene.scene_id,
+        "room_type": scene.room_type,
+        "floor": np.round(scene.floor, FLOAT_DECIMALS).tolist(),
+        "objects": _objects_to_json(scene.objects),
+        "relations": [r.to_list() for r in scene.relations],
+    })
+
+
+def decode_scene(data: bytes | dict) -> Scene:
+    """Decode a ``teleop_sim.GroundTruth`` message into a :class:`inc3d.graph.Scene`."""
+    d = json.loads(data) if isinstance(data, (bytes, bytearray, memoryview, str)) else data
+    return Scene(d["scene_id"], d["room_type"], [_object_from_json(o) for o in d["objects"]],
+                 [Relation.from_list(r) for r in d["relations"]], d["floor"])

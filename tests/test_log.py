@@ -1,0 +1,190 @@
+"""Tests of the session log format: round trip, ordering, atomicity, CRCs, truncation, versions."""
+
+import json
+
+import jsonschema
+import numpy as np
+import pytest
+
+from inc3d.graph import Box, IncrementalUpdate, Relation, Scene, SceneObject
+from teleop_sim.log import (FORMAT_NAME, FORMAT_VERSION, SCHEMAS, LogCorruptError, LogError, LogReader,
+                            LogRecoveryWarning, LogUsageError, LogVersionError, SessionWriter,
+                            decode_update, encode_scene, encode_update, topics)
+
+
+def _scene(n=6, seed=0):
+    rng = np.random.default_rng(seed)
+    objs = [SceneObject(i, ["chair", "table", "sofa"][i % 3],
+                        Box(rng.uniform(0, 4, 3), rng.uniform(0.3, 1.5, 3), rng.uniform(-3, 3)),
+                        rng.normal(size=8).astype(np.float32), f"a-{i}") for i in range(n)]
+    rels = [Relation(i, i % 15, i + 1) for i in range(n - 1)]
+    return Scene("room-1", "livingroom", objs, rels, [0, 0, 4, 4])
+
+
+def _updates(scene):
+    objs, ups = scene.objects, []
+    for k in range(3):
+        new = objs[2 * k:2 * k + 2]
+        ids = {o.id for o in new}
+        rels = [r for r in scene.relations if r.subject in ids or r.object in ids]
+        ups.append(IncrementalUpdate(scene.scene_id, k, new, rels))
+    return ups
+
+
+def _metadata(version=FORMAT_VERSION, fmt=FORMAT_NAME):
+    return {"format": fmt, "format_version": str(version), "scene_id": "room-1", "room_type": "livingroom",
+            "source": "test", "seed": "7", "link": json.dumps({"model": "ideal"}), "noise": "{}", "robot": "{}",
+            "streams": "[]", "versions": "{}"}
+
+
+def _write(path, scene, chunk_size=256 * 1024, version=FORMAT_VERSION, n_stats=0):
+    ups = _updates(scene)
+    sends = [10, 20, 30]
+    arrivals = [50, 25, 40]  # out of order on purpose
+    with SessionWriter(path, chunk_size=chunk_size) as w:
+        w.write_metadata(_metadata(version))
+        w.write(topics.GROUND_TRUTH, encode_scene(scene), 0, 0)
+        for seq, (u, s, a) in enumerate(zip(ups, sends, arrivals)):
+            w.write(topics.UPDATES, encode_update(u, seq, s), log_time_ns=a, publish_time_ns=s, sequence=seq)
+        rng = np.random.default_rng(1)
+        for i in range(n_stats):  # incompressible padding so that the chunks are many and large
+            pad = rng.integers(0, 2**62, 12).tolist()
+            w.write(topics.LINK_STATS, json.dumps({"sequence": i, "pad": pad}).encode(), i, i, i)
+    return ups
+
+
+def test_round_trip_arrival_order_and_config(tmp_path):
+    scene = _scene()
+    ups = _write(tmp_path / "s.mcap", scene)
+    r = LogReader(tmp_path / "s.mcap", validate_schema=True)
+    assert r.problems == 0 and not r.truncated
+    got = list(r.iter_updates())
+    assert [g.sequence for g in got] == [1, 2, 0]
+    assert [g.arrival_time_ns for g in got] == [25, 40, 50]
+    assert [g.send_time_ns for g in got] == [20, 30, 10]
+    u = got[2].update
+    assert u.step == 0 and [o.id for o in u.new_objects] == [0, 1]
+    np.testing.assert_allclose(u.new_objects[0].box.centre, ups[0].new_objects[0].box.centre, atol=1e-5)
+    np.testing.assert_allclose(u.new_objects[0].shape_feature, ups[0].new_objects[0].shape_feature, atol=1e-5)
+    assert u.new_relations == ups[0].new_relations
+    assert r.config["seed"] == 7 and r.config["link"] == {"model": "ideal"} and r.config["format_version"] == 1
+    gt = r.ground_truth
+    assert gt.scene_id == "room-1" and len(gt) == 6 and gt.objects[3].asset_id == "a-3"
+    assert r.schemas[topics.UPDATES] == ("teleop_sim.RobotUpdate", "jsonschema")
+    assert r.encodings[topics.UPDATES] == "json"
+
+
+def test_messages_match_their_json_schemas():
+    scene = _scene()
+    for schema in SCHEMAS.values():
+        jsonschema.Draft202012Validator.check_schema(schema)
+    jsonschema.validate(json.loads(encode_scene(scene)), SCHEMAS["teleop_sim.GroundTruth"])
+    msg = json.loads(encode_update(_updates(scene)[0], 3, 99))
+    jsonschema.validate(msg, SCHEMAS["teleop_sim.RobotUpdate"])
+    msg["new_relations"] = [[1, 2]]
+    with pytest.raises(jsonschema.ValidationError):
+        jsonschema.validate(msg, SCHEMAS["teleop_sim.RobotUpdate"])
+
+
+def test_same_input_gives_identical_bytes(tmp_path):
+    scene = _scene()
+    _write(tmp_path / "a.mcap", scene)
+    _write(tmp_path / "b.mcap", scene)
+    assert (tmp_path / "a.mcap").read_bytes() == (tmp_path / "b.mcap").read_bytes()
+
+
+def test_interrupted_write_leaves_no_file(tmp_path):
+    path = tmp_path / "s.mcap"
+    with pytest.raises(KeyboardInterrupt):
+        with SessionWriter(path) as w:
+            w.write_metadata(_metadata())
+            w.write(topics.GROUND_TRUTH, b"{}", 0, 0)
+            assert (tmp_path / "s.mcap.partial").exists()
+            raise KeyboardInterrupt
+    assert not path.exists() and not (tmp_path / "s.mcap.partial").exists()
+
+
+def test_writer_usage_errors(tmp_path):
+    w = SessionWriter(tmp_path / "s.mcap")
+    with pytest.raises(LogUsageError, match="unknown topic '/nope'.*/robot/updates"):
+        w.write("/nope", b"{}", 0, 0)
+    with pytest.raises(LogUsageError, match="metadata values must be strings.*'seed': 'int'"):
+        w.write_metadata({"seed": 3})
+    with pytest.raises(LogUsageError, match="needs its session metadata"):
+        w.close()
+    assert not (tmp_path / "s.mcap").exists()
+    with pytest.raises(ValueError, match="unknown compression 'lzma'; expected one of: zstd, none"):
+        SessionWriter(tmp_path / "t.mcap", compression="lzma")
+
+
+def test_version_and_format_checks(tmp_path):
+    _write(tmp_path / "v9.mcap", _scene(), version=9)
+    with pytest.raises(LogVersionError, match="log format version 9 is not supported.*reads versions 1"):
+        LogReader(tmp_path / "v9.mcap")
+    p = tmp_path / "other.mcap"
+    with SessionWriter(p) as w:
+        w.write_metadata(_metadata(fmt="someone-else"))
+    with pytest.raises(LogVersionError, match="not a teleop-inc3d session log"):
+        LogReader(p)
+
+
+def test_garbage_and_missing_files(tmp_path):
+    p = tmp_path / "junk.mcap"
+    p.write_bytes(b"this is not an mcap file at all" * 10)
+    with pytest.raises(LogCorruptError, match="no usable data.*not an MCAP file"):
+        LogReader(p)
+    with pytest.raises(LogError, match="no log file at"):
+        LogReader(tmp_path / "absent.mcap")
+
+
+def test_corrupted_chunk_is_skipped_with_a_warning(tmp_path):
+    path = tmp_path / "s.mcap"
+    _write(path, _scene(), chunk_size=512, n_stats=40)
+    clean = LogReader(path)
+    n_clean = len(clean.messages)
+    data = bytearray(path.read_bytes())
+    # flip a byte inside the compressed data of one link-stats chunk (data section, not summary)
+    i = int(len(data) * 0.4)
+    data[i] ^= 0xFF
+    path.write_bytes(bytes(data))
+    with pytest.warns(LogRecoveryWarning, match="damaged log, recovered"):
+        r = LogReader(path)
+    assert r.problems >= 1
+    assert 0 < len(r.messages) < n_clean
+    assert len(r.updates()) == 3  # updates were in an intact earlier chunk
+
+
+def test_truncated_file_yields_complete_chunks(tmp_path):
+    path = tmp_path / "s.mcap"
+    _write(path, _scene(), chunk_size=512, n_stats=40)
+    full = path.read_bytes()
+    path.write_bytes(full[: int(len(full) * 0.6)])
+    with pytest.warns(LogRecoveryWarning, match=r"recovered \d+ messages"):
+        r = LogReader(path)
+    assert r.truncated and r.problems >= 1
+    assert r.config["seed"] == 7
+    assert len(r.updates()) == 3 and r.ground_truth.scene_id == "room-1"
+    assert 0 < len(r.link_stats()) < 40
+
+
+def test_malformed_message_is_counted_and_skipped(tmp_path):
+    path = tmp_path / "s.mcap"
+    scene = _scene()
+    with SessionWriter(path) as w:
+        w.write_metadata(_metadata())
+        w.write(topics.UPDATES, b"{not json", 5, 5, 0)
+        w.write(topics.UPDATES, encode_update(_updates(scene)[1], 1, 6), 7, 6, 1)
+        w.write(topics.UPDATES, json.dumps({"scene_id": "x"}).encode(), 9, 9, 2)
+    r = LogReader(path)
+    got = r.updates()
+    assert [g.sequence for g in got] == [1]
+    assert r.problems == 2
+    with pytest.raises(LogError, match="no readable ground truth"):
+        r.ground_truth
+
+
+def test_decode_update_rejects_bad_relation():
+    d = json.loads(encode_update(_updates(_scene())[0], 0, 0))
+    d["new_relations"] = [[0, 99, 1]]
+    with pytest.raises(ValueError, match="predicate index must be in"):
+        decode_update(d)
