@@ -1,0 +1,98 @@
+"""The generator interface shared by every method, and the registry that names them.
+
+A generator is stateful: ``reset(scene_id)`` starts a session, each ``apply(update)`` consumes one
+:class:`inc3d.graph.IncrementalUpdate` and returns the objects it placed or re-placed, and
+``scene()`` returns everything placed so far (id -> :class:`inc3d.graph.PlacedObject`).
+"""
+
+from __future__ import annotations
+
+import abc
+import os
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Callable
+
+from inc3d.graph import IncrementalUpdate, PlacedObject
+
+
+class Generator(abc.ABC):
+    """A method that turns a stream of incremental scene-graph updates into placed 3D objects."""
+
+    #: registry name of the method
+    name: str = "generator"
+
+    @abc.abstractmethod
+    def reset(self, scene_id: str | None = None) -> None:
+        """Forget everything; the next update starts a new scene."""
+
+    @abc.abstractmethod
+    def apply(self, update: IncrementalUpdate) -> list[PlacedObject]:
+        """Consume one update; return the objects placed or re-placed by it."""
+
+    @abc.abstractmethod
+    def scene(self) -> dict[int, PlacedObject]:
+        """All objects placed so far, by id."""
+
+
+@dataclass(frozen=True)
+class MethodSpec:
+    """How a method is built and trained.
+
+    Attributes:
+        name: registry name.
+        description: one line for help texts.
+        factory: ``factory(checkpoint_dir, category, assets, vocab) -> Generator``.
+        trainable: whether it is made from a checkpoint ``{name}-{category}.pt``.
+        context: the network's global context (``inc3d.nn.CONTEXTS``), for trainable methods.
+        regime: ``"incremental"`` (step by step, loss on new nodes) or ``"full"`` (whole graphs,
+            loss on all nodes), for trainable methods.
+        curriculum: train with the step-count curriculum (else step counts random per batch).
+    """
+
+    name: str
+    description: str
+    factory: Callable
+    trainable: bool = True
+    context: str = "cls"
+    regime: str = "incremental"
+    curriculum: bool = True
+
+
+METHODS: dict[str, MethodSpec] = {}
+
+
+def register_method(spec: MethodSpec) -> MethodSpec:
+    if spec.name in METHODS:
+        raise ValueError(f"method {spec.name!r} is already registered")
+    METHODS[spec.name] = spec
+    return spec
+
+
+def method_spec(name: str) -> MethodSpec:
+    """The spec of a registered method; a bad name lists the choices."""
+    try:
+        return METHODS[name]
+    except KeyError:
+        raise ValueError(f"unknown method {name!r}; expected one of: {', '.join(METHODS)}") from None
+
+
+def checkpoint_path(checkpoint_dir: str | os.PathLike, method: str, category: str) -> Path:
+    """``{checkpoint_dir}/{method}-{category}.pt``."""
+    return Path(checkpoint_dir) / f"{method}-{category}.pt"
+
+
+def make_method(name: str, checkpoint_dir: str | os.PathLike = "checkpoints", category: str = "all",
+                assets=None, vocab=None) -> Generator:
+    """Build a registered method.
+
+    Args:
+        name: one of :data:`METHODS`.
+        checkpoint_dir: where trained methods find ``{name}-{category}.pt``.
+        category: room category of the checkpoint (``bedroom``, ``livingroom``, ``diningroom``, ``all``).
+        assets: :class:`inc3d.assets.AssetDatabase` used for retrieval (None: no asset ids).
+        vocab: expected :class:`inc3d.vocab.Vocabulary` (default: the SG-FRONT one); a checkpoint
+            trained with another fails to load.
+    """
+    spec = method_spec(name)
+    return spec.factory(checkpoint_dir=checkpoint_dir, category=category, assets=assets, vocab=vocab)

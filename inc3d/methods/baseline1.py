@@ -1,0 +1,74 @@
+"""Baseline 1: full regeneration. Every step re-encodes the whole graph and re-predicts every node.
+
+The network has no CLS node; its global context E_g is the mean of all node embeddings of the
+full graph (context ``mean``). It is trained on whole graphs (random prefixes of the incremental
+sequences, loss on all nodes). ``apply`` returns every object of the scene, re-placed; its cost
+grows with the scene, which is the point of the comparison.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import torch
+
+from inc3d.graph import IncrementalUpdate, PlacedObject, Relation
+from inc3d.methods.base import Generator, MethodSpec, register_method
+from inc3d.methods.incremental3d import load_generator, place
+from inc3d.nn import GraphPart, SceneGraphNet, build_local_graph, objects_to_arrays
+
+
+class FullRegenerationGenerator(Generator):
+    """Re-encodes the accumulated graph at each update (Baseline 1).
+
+    Args:
+        net: a trained network with context ``mean``.
+        assets: asset database for retrieval.
+        name: registry name.
+    """
+
+    def __init__(self, net: SceneGraphNet, assets=None, name: str = "baseline1"):
+        if net.config.context != "mean":
+            raise ValueError(f"Baseline 1 needs a network with context 'mean', got {net.config.context!r}")
+        self.net, self.assets, self.name = net.eval(), assets, name
+        self.reset()
+
+    def reset(self, scene_id: str | None = None) -> None:
+        self.scene_id = scene_id
+        self._objects: dict[int, object] = {}
+        self._relations: list[Relation] = []
+        self._placed: dict[int, PlacedObject] = {}
+
+    def apply(self, update: IncrementalUpdate) -> list[PlacedObject]:
+        for o in update.new_objects:
+            self._objects[o.id] = o
+        self._relations.extend(update.new_relations)
+        objs = list(self._objects.values())
+        if not objs:
+            return []
+        net = self.net
+        with torch.inference_mode():
+            c, b, f = objects_to_arrays(objs, net.vocab, net.feature_dim)
+            classes, boxes, feats = torch.from_numpy(c), torch.from_numpy(b), torch.from_numpy(f)
+            graph = build_local_graph([GraphPart([o.id for o in objs], self._relations, {})],
+                                      net.encoder.cls_predicate, use_cls=False)
+            states, eg, _ = net.encode(graph, classes, boxes, feats, None)
+            p_boxes, p_feats = net.decode(states[:, -1], eg, classes, boxes, feats)
+            pb, pf = p_boxes.numpy(), p_feats.numpy()
+        out = []
+        for i, o in enumerate(objs):
+            p = place(o.id, o.cls, pb[i], pf[i], self.assets)
+            self._placed[o.id] = p
+            out.append(p)
+        return out
+
+    def scene(self) -> dict[int, PlacedObject]:
+        return dict(self._placed)
+
+
+register_method(MethodSpec(
+    name="baseline1",
+    description="Baseline 1: full regeneration of every node at every step (mean-pooled context)",
+    factory=lambda checkpoint_dir="checkpoints", category="all", assets=None, vocab=None:
+        load_generator("baseline1", checkpoint_dir, category, assets, vocab, cls=FullRegenerationGenerator),
+    context="mean", regime="full", curriculum=False,
+))

@@ -1,0 +1,115 @@
+"""Incremental3D: encode only the update and its 1-hop neighbourhood, with a persistent CLS node.
+
+Per update (see :mod:`inc3d.nn.encoder`): the new nodes, the old nodes directly linked to them
+(cached per-layer embeddings, never recomputed) and the scene's CLS node, whose state from the
+previous step is the input and whose output is the new scene embedding E_g. The Box and Shape
+heads decode the new nodes only; each new node's shape code retrieves the nearest asset of its
+class, placed with ``transform = box.transform()``. The cache is a dict id -> (L+1, H) tensor:
+nothing in ``apply`` scans the whole scene.
+
+Inference runs under ``torch.inference_mode``; it is meant for one CPU thread (the caller sets
+``torch.set_num_threads``).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import torch
+
+from inc3d.graph import Box, IncrementalUpdate, PlacedObject, wrap_angle
+from inc3d.methods.base import Generator, MethodSpec, checkpoint_path, register_method
+from inc3d.nn import GraphPart, SceneGraphNet, build_local_graph, objects_to_arrays
+
+
+def place(obj_id: int, cls: str, box_row: np.ndarray, feature: np.ndarray, assets) -> PlacedObject:
+    """A :class:`PlacedObject` from a predicted (7,) box and (D,) shape code (asset by retrieval)."""
+    box = Box(box_row[:3], np.maximum(box_row[3:6], 1e-4), wrap_angle(float(box_row[6])))
+    rec = assets.retrieve(cls, feature) if assets is not None else None
+    return PlacedObject(obj_id, cls, box, None if rec is None else rec.asset_id)
+
+
+class IncrementalGenerator(Generator):
+    """Step-by-step generator over a trained :class:`SceneGraphNet` (context ``cls`` or ``none``).
+
+    Args:
+        net: the trained network.
+        assets: asset database for retrieval (None: asset ids stay None).
+        name: registry name reported by this generator.
+    """
+
+    def __init__(self, net: SceneGraphNet, assets=None, name: str = "incremental3d"):
+        if net.config.context == "mean":
+            raise ValueError("IncrementalGenerator needs a network with context 'cls' or 'none', got 'mean' "
+                             "(a full-regeneration network: use baseline1)")
+        if assets is not None and assets.feature_dim != net.feature_dim:
+            raise ValueError(f"network uses shape features of length {net.feature_dim}, "
+                             f"asset database has {assets.feature_dim}")
+        self.net, self.assets, self.name = net.eval(), assets, name
+        self.reset()
+
+    def reset(self, scene_id: str | None = None) -> None:
+        self.scene_id = scene_id
+        self._cache: dict[int, torch.Tensor] = {}
+        self._cls = self.net.encoder.cls_init.detach().clone()[None] if self.net.uses_cls else None
+        self._placed: dict[int, PlacedObject] = {}
+
+    @property
+    def scene_embedding(self) -> torch.Tensor | None:
+        """(H,) current E_g (None without CLS)."""
+        return None if self._cls is None else self._cls[0]
+
+    def apply(self, update: IncrementalUpdate) -> list[PlacedObject]:
+        objs = update.new_objects
+        if not objs:
+            return []
+        net = self.net
+        with torch.inference_mode():
+            c, b, f = objects_to_arrays(objs, net.vocab, net.feature_dim)
+            classes, boxes, feats = torch.from_numpy(c), torch.from_numpy(b), torch.from_numpy(f)
+            graph = build_local_graph([GraphPart([o.id for o in objs], update.new_relations, self._cache)],
+                                      net.encoder.cls_predicate, net.uses_cls)
+            states, eg, cls_out = net.encode(graph, classes, boxes, feats, self._cls)
+            p_boxes, p_feats = net.decode(states[:, -1], eg, classes, boxes, feats)
+            if net.uses_cls:
+                self._cls = cls_out
+            for i, o in enumerate(objs):
+                self._cache[o.id] = states[i]
+            pb, pf = p_boxes.numpy(), p_feats.numpy()
+        out = []
+        for i, o in enumerate(objs):
+            p = place(o.id, o.cls, pb[i], pf[i], self.assets)
+            self._placed[o.id] = p
+            out.append(p)
+        return out
+
+    def scene(self) -> dict[int, PlacedObject]:
+        return dict(self._placed)
+
+
+def load_generator(method: str, checkpoint_dir, category: str, assets=None, vocab=None, cls=IncrementalGenerator):
+    """Load ``{checkpoint_dir}/{method}-{category}.pt`` into a generator class."""
+    from inc3d.train.checkpoint import CheckpointError, load_checkpoint
+
+    path = checkpoint_path(checkpoint_dir, method, category)
+    if not path.is_file():
+        raise CheckpointError(
+            f"no checkpoint for method {method!r}, category {category!r}: expected {path}; train one with "
+            f"`inc3d train --data DIR --category {category} --method {method} --out {checkpoint_dir}`")
+    net, _ = load_checkpoint(path, vocab=vocab, feature_dim=None if assets is None else assets.feature_dim)
+    return cls(net, assets, name=method)
+
+
+register_method(MethodSpec(
+    name="incremental3d",
+    description="Incremental3D: CLS context, cached old-node embeddings, curriculum training",
+    factory=lambda checkpoint_dir="checkpoints", category="all", assets=None, vocab=None:
+        load_generator("incremental3d", checkpoint_dir, category, assets, vocab),
+    context="cls", regime="incremental", curriculum=True,
+))
+register_method(MethodSpec(
+    name="incremental3d_nocurriculum",
+    description="Incremental3D trained without curriculum (step counts random per batch), the ablation",
+    factory=lambda checkpoint_dir="checkpoints", category="all", assets=None, vocab=None:
+        load_generator("incremental3d_nocurriculum", checkpoint_dir, category, assets, vocab),
+    context="cls", regime="incremental", curriculum=False,
+))

@@ -1,0 +1,188 @@
+"""Scene-graph encoder with a persistent CLS node, and the local graph of an update.
+
+**Incremental pass (Incremental3D).** At step t the update brings new nodes O_new and new edges
+R_new (every edge touching a new node is new). The encoder builds a *local graph* of
+
+- the new nodes (active: computed at every layer),
+- one CLS node per scene (active), whose layer-0 input is the scene embedding E_g of step t-1
+  (a learned vector ``cls_init`` for an empty scene) and whose output becomes E_g of step t,
+- the old nodes that an edge of R_new links to a new node (passive: their per-layer embeddings
+  come from the cache filled when they were new; they send messages but are never recomputed).
+
+Edges: R_new (both ends in the local graph; an edge whose old end is unknown is skipped) plus a
+``cls`` edge type joining the CLS node both ways to every new node and every linked old node.
+Messages addressed to passive nodes are dropped, so an old node's cached embeddings never change
+("unchanged regions are never recomputed"). The work of a step is therefore bounded by the update
+and its 1-hop neighbourhood; nothing scales with the number of nodes in the scene (the cache is a
+dict, and only the linked entries are gathered).
+
+**Full pass (Baseline 1, tests).** The same layers on a whole graph with every node active and no
+cache (``old_states`` empty).
+
+Layout of the local node index: ``[new nodes (n)] [CLS nodes (c)] [old nodes (m)]``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Mapping, Sequence
+
+import torch
+from torch import nn
+
+from inc3d.graph import Relation
+from inc3d.nn.triplet_gcn import TripletGCNConv
+
+
+class SceneGraphEncoder(nn.Module):
+    r"""Stack of :class:`TripletGCNConv` layers over local graphs, with a CLS context node.
+
+    Args:
+        num_predicates: number of relation types; index ``num_predicates`` is the ``cls`` edge type.
+        hidden_dim: width H of node and edge vectors.
+        num_layers: number of triplet GCN layers L.
+
+    Shapes:
+        - x_new: (n, H) layer-0 vectors of the new nodes; cls_in: (c, H); old_states: (m, L+1, H);
+          edge_index: (2, E) in the local layout; edge_pred: (E,) long.
+        - output: new_states (n, L+1, H) (all layers, for the cache), cls_out (c, H).
+    """
+
+    def __init__(self, num_predicates: int, hidden_dim: int, num_layers: int):
+        super().__init__()
+        if num_layers < 1:
+            raise ValueError(f"num_layers must be >= 1, got {num_layers}")
+        self.num_predicates, self.hidden_dim, self.num_layers = num_predicates, hidden_dim, num_layers
+        self.cls_predicate = num_predicates
+        self.pred_emb = nn.Embedding(num_predicates + 1, hidden_dim)
+        self.layers = nn.ModuleList([TripletGCNConv(hidden_dim, hidden_dim, hidden_dim) for _ in range(num_layers)])
+        self.cls_init = nn.Parameter(torch.zeros(hidden_dim))
+        self.reset_parameters()
+
+    def reset_parameters(self):
+        self.pred_emb.reset_parameters()
+        for layer in self.layers:
+            layer.reset_parameters()
+        with torch.no_grad():
+            self.cls_init.normal_(0.0, 0.1)
+
+    def forward(self, x_new: torch.Tensor, edge_index: torch.Tensor, edge_pred: torch.Tensor,
+                cls_in: torch.Tensor | None = None, old_states: torch.Tensor | None = None
+                ) -> tuple[torch.Tensor, torch.Tensor]:
+        n, h = x_new.shape
+        cls_in = x_new.new_zeros((0, h)) if cls_in is None else cls_in
+        c = cls_in.shape[0]
+        if old_states is not None and old_states.shape[0] > 0:
+            if old_states.shape[1:] != (self.num_layers + 1, h):
+                raise ValueError(f"old_states must have shape (m, {self.num_layers + 1}, {h}), "
+                                 f"got {tuple(old_states.shape)}")
+        else:
+            old_states = None
+        act = torch.cat([x_new, cls_in]) if c else x_new
+        e = self.pred_emb(edge_pred)
+        states = [x_new]
+        for l, layer in enumerate(self.layers):
+            x = act if old_states is None else torch.cat([act, old_states[:, l]])
+            act, e = layer(x, e, edge_index, num_active=n + c)
+            states.append(act[:n])
+        return torch.stack(states, dim=1), act[n:]
+
+    def __repr__(self) -> str:
+        return (f"{self.__class__.__name__}(predicates={self.num_predicates}+cls, hidden={self.hidden_dim}, "
+                f"layers={self.num_layers})")
+
+
+@dataclass
+class GraphPart:
+    """One scene's share of a (possibly batched) local graph.
+
+    Attributes:
+        new_ids: ids of the nodes computed at this step, in row order.
+        relations: the step's edges (object ids).
+        cache: id -> (L+1, H) cached embeddings of the scene's old nodes.
+    """
+
+    new_ids: Sequence[int]
+    relations: Sequence[Relation]
+    cache: Mapping[int, torch.Tensor] = field(default_factory=dict)
+
+
+@dataclass
+class LocalGraph:
+    """Index tensors of a local graph built by :func:`build_local_graph`.
+
+    Attributes:
+        num_new: n, total new nodes over parts (rows 0..n-1, parts in order).
+        num_cls: c, CLS rows n..n+c-1 (one per part when used, else 0).
+        edge_index: (2, E) long; edge_pred: (E,) long.
+        old_states: (m, L+1, H) gathered cache rows, or None when m = 0.
+        new_part: (n,) long, the part of each new node.
+        old_keys: (part, id) of each old row.
+    """
+
+    num_new: int
+    num_cls: int
+    edge_index: torch.Tensor
+    edge_pred: torch.Tensor
+    old_states: torch.Tensor | None
+    new_part: torch.Tensor
+    old_keys: list[tuple[int, int]]
+
+
+def build_local_graph(parts: Sequence[GraphPart], cls_predicate: int, use_cls: bool) -> LocalGraph:
+    """Local graph of the new nodes of each part, their linked old nodes and (optionally) CLS nodes.
+
+    Cost: O(sum of new nodes + new relations); the caches are only indexed, never scanned.
+    An edge between two old nodes, or with an end that is neither new nor cached, is skipped.
+    """
+    n = sum(len(p.new_ids) for p in parts)
+    c = len(parts) if use_cls else 0
+    subj: list[int] = []
+    obj: list[int] = []
+    pred: list[int] = []
+    old_rows: dict[tuple[int, int], int] = {}
+    old_keys: list[tuple[int, int]] = []
+    old_tensors: list[torch.Tensor] = []
+    new_part: list[int] = []
+    base = 0
+    for k, p in enumerate(parts):
+        local = {i: base + r for r, i in enumerate(p.new_ids)}
+        new_part.extend([k] * len(p.new_ids))
+        linked: list[int] = []
+        for rel in p.relations:
+            ends = []
+            for node in (rel.subject, rel.object):
+                if node in local:
+                    ends.append(local[node])
+                elif node in p.cache:
+                    key = (k, node)
+                    if key not in old_rows:
+                        old_rows[key] = n + c + len(old_keys)
+                        old_keys.append(key)
+                        old_tensors.append(p.cache[node])
+                        linked.append(old_rows[key])
+                    ends.append(old_rows[key])
+                else:
+                    ends.append(None)
+            if ends[0] is None or ends[1] is None or (ends[0] >= n and ends[1] >= n):
+                continue
+            subj.append(ends[0])
+            obj.append(ends[1])
+            pred.append(rel.predicate)
+        if use_cls:
+            cls_row = n + k
+            for v in list(local.values()) + linked:
+                subj += [v, cls_row]
+                obj += [cls_row, v]
+                pred += [cls_predicate, cls_predicate]
+        base += len(p.new_ids)
+    edge_index = torch.tensor([subj, obj], dtype=torch.long).reshape(2, -1)
+    return LocalGraph(
+        num_new=n,
+        num_cls=c,
+        edge_index=edge_index,
+        edge_pred=torch.tensor(pred, dtype=torch.long),
+        old_states=torch.stack(old_tensors) if old_tensors else None,
+        new_part=torch.tensor(new_part, dtype=torch.long),
+        old_keys=old_keys,
+    )

@@ -1,0 +1,1 @@
+"""Training of the learned methods: losses, curriculum, input-noise augmentation, checkpoints."""

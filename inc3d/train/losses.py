@@ -1,0 +1,77 @@
+"""Training losses on new nodes: L = lambda_layout * L_layout + lambda_shape * L_shape.
+
+- L_layout = L1(centre) + L1(size) + L1(wrap(yaw_pred - yaw_true)); centres and sizes in metres,
+  yaw in radians; each L1 is a mean over nodes and components. The yaw difference is wrapped to
+  [-pi, pi), so predicting 179 deg for -179 deg costs 2 deg, not 358.
+- L_shape = L1(shape feature) (mean over nodes and dimensions; ground-truth rows that are NaN,
+  i.e. objects without a feature, are ignored).
+
+Defaults lambda_layout = 5, lambda_shape = 1, as in the paper.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+
+import torch
+
+from inc3d.nn.features import wrap_tensor
+
+
+@dataclass
+class LossWeights:
+    """Weights of the loss terms."""
+
+    layout: float = 5.0  # lambda_1
+    shape: float = 1.0  # lambda_2
+
+    def __post_init__(self):
+        if self.layout < 0 or self.shape < 0:
+            raise ValueError(f"loss weights must be >= 0, got layout={self.layout}, shape={self.shape}")
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+
+def _check(pred: torch.Tensor, target: torch.Tensor, width: int | None, what: str):
+    if pred.shape != target.shape or pred.dim() != 2 or (width is not None and pred.shape[1] != width):
+        want = f"(n, {width})" if width is not None else "(n, D)"
+        raise ValueError(f"{what}: prediction and target must both have shape {want}, got "
+                         f"{tuple(pred.shape)} and {tuple(target.shape)}")
+
+
+def layout_loss(pred: torch.Tensor, target: torch.Tensor) -> torch.Tensor:
+    """L1 layout loss of (n, 7) boxes ``cx, cy, cz, sx, sy, sz, yaw``."""
+    _check(pred, target, 7, "layout_loss")
+    centre = (pred[:, :3] - target[:, :3]).abs().mean()
+    size = (pred[:, 3:6] - target[:, 3:6]).abs().mean()
+    yaw = wrap_tensor(pred[:, 6] - target[:, 6]).abs().mean()
+    return centre + size + yaw
+
+
+def shape_loss(pred: torch.Tensor, target: torch.Tensor) -> torch.Tensor:
+    """L1 shape-feature loss of (n, D) features; NaN target rows are ignored."""
+    _check(pred, target, None, "shape_loss")
+    valid = ~torch.isnan(target).any(dim=1)
+    if not bool(valid.any()):
+        return pred.sum() * 0.0
+    return (pred[valid] - target[valid]).abs().mean()
+
+
+def total_loss(pred_boxes: torch.Tensor, pred_feats: torch.Tensor, true_boxes: torch.Tensor,
+               true_feats: torch.Tensor, weights: LossWeights | None = None) -> tuple[torch.Tensor, dict]:
+    """Weighted loss and its parts (floats) on the new nodes of one step."""
+    w = weights or LossWeights()
+    lay = layout_loss(pred_boxes, true_boxes)
+    shp = shape_loss(pred_feats, true_feats)
+    loss = w.layout * lay + w.shape * shp
+    return loss, {"layout": float(lay.detach()), "shape": float(shp.detach())}
+
+
+def box_errors(pred: torch.Tensor, target: torch.Tensor) -> dict[str, torch.Tensor]:
+    """Per-node errors of (n, 7) boxes: position and size L2 (cm), absolute yaw (deg)."""
+    return {
+        "pos_cm": 100.0 * torch.linalg.norm(pred[:, :3] - target[:, :3], dim=1),
+        "size_cm": 100.0 * torch.linalg.norm(pred[:, 3:6] - target[:, 3:6], dim=1),
+        "ang_deg": torch.rad2deg(wrap_tensor(pred[:, 6] - target[:, 6]).abs()),
+    }

@@ -1,0 +1,331 @@
+"""Training loop for the learned methods (Incremental3D, its ablation, Baseline 1, Baseline 2).
+
+Data: SG-FRONT split files + an asset database directory (``DIR/assets``). Each room becomes an
+incremental sequence (:func:`inc3d.datasets.sequences.build_sequence`); each epoch draws fresh
+robot-like inputs with :mod:`inc3d.train.augment` (targets are the ground truth).
+
+Regimes (from the method's :class:`inc3d.methods.MethodSpec`):
+
+- ``incremental``: a batch of B sequences is run step by step, all B scenes in one disjoint local
+  graph per step (:func:`inc3d.nn.build_local_graph`); each scene keeps its own cache and CLS.
+  The loss is on the new nodes of each step. Cached old-node embeddings and the CLS state are
+  detached between steps, so gradients flow only through the new nodes of the current step.
+  The step counts follow :mod:`inc3d.train.curriculum`.
+- ``full`` (Baseline 1): each sequence is cut at a random step and the accumulated graph is
+  encoded at once (every node active), loss on all nodes.
+
+Validation (each epoch) runs the validation rooms at their full step count with fixed input noise
+(seed ``seed + 1``); the checkpoint keeps the weights of the epoch with the lowest validation loss.
+"""
+
+from __future__ import annotations
+
+import copy
+import csv
+import json
+import math
+import os
+import time
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Sequence
+
+import numpy as np
+import torch
+from tqdm import tqdm
+
+from inc3d.graph import IncrementalUpdate, Scene
+from inc3d.nn import GraphPart, ModelConfig, NormStats, SceneGraphNet, build_local_graph, objects_to_arrays
+from inc3d.train.augment import InputNoiseConfig, perturb_sequence
+from inc3d.train.curriculum import CurriculumConfig, merge_steps, plan_epoch, step_cap
+from inc3d.train.losses import LossWeights, box_errors, total_loss
+from inc3d.vocab import DEFAULT_VOCABULARY, Vocabulary
+
+
+@dataclass
+class TrainConfig:
+    """One training run (`inc3d train`)."""
+
+    data: str = ""  # directory with SG-FRONT split files and assets/
+    category: str = "all"  # room category: bedroom, livingroom, diningroom or all
+    method: str = "incremental3d"  # a trainable method of inc3d.methods.METHODS
+    epochs: int = 30  # passes over the training rooms
+    seed: int = 0  # seeds weights, batches and input noise
+    out: str = "checkpoints"  # checkpoint directory ({method}-{category}.pt and .log.csv)
+    lr: float = 1e-3  # Adam learning rate (the paper: 1e-4; see docs/model.md for the measurement)
+    batch_size: int = 16  # sequences per batch
+    loss: LossWeights = field(default_factory=LossWeights)
+    model: ModelConfig = field(default_factory=ModelConfig)  # its context is set from the method
+    noise: InputNoiseConfig = field(default_factory=InputNoiseConfig)
+    curriculum: CurriculumConfig = field(default_factory=CurriculumConfig)  # enabled set from the method
+    max_train_rooms: int = 0  # use at most this many training rooms (0: all)
+    max_minutes: float = 0.0  # stop after the epoch that passes this wall time (0: no limit)
+    num_threads: int = 1  # torch CPU threads
+    progress: bool = True  # tqdm progress bar
+
+    def __post_init__(self):
+        if self.epochs < 1:
+            raise ValueError(f"epochs must be >= 1, got {self.epochs}")
+        if not self.lr > 0:
+            raise ValueError(f"lr must be > 0, got {self.lr}")
+        if self.batch_size < 1:
+            raise ValueError(f"batch_size must be >= 1, got {self.batch_size}")
+        if self.max_train_rooms < 0 or self.max_minutes < 0 or self.num_threads < 1:
+            raise ValueError(f"max_train_rooms and max_minutes must be >= 0 and num_threads >= 1, got "
+                             f"{self.max_train_rooms}, {self.max_minutes}, {self.num_threads}")
+        from inc3d.methods import method_spec
+
+        spec = method_spec(self.method)
+        if not spec.trainable:
+            raise ValueError(f"method {self.method!r} has nothing to train")
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+
+@dataclass
+class StepBatch:
+    """One step of one scene, as tensors.
+
+    Attributes: ids (n,), relations, classes (n,) long, boxes_in/boxes_gt (n, 7), feats_in/feats_gt (n, D).
+    """
+
+    ids: list[int]
+    relations: list
+    classes: torch.Tensor
+    boxes_in: torch.Tensor
+    feats_in: torch.Tensor
+    boxes_gt: torch.Tensor
+    feats_gt: torch.Tensor
+
+
+def to_steps(noisy: Sequence[IncrementalUpdate], truth: Sequence[IncrementalUpdate], vocab: Vocabulary,
+             feature_dim: int) -> list[StepBatch]:
+    """Pair noisy inputs with ground truth, step by step (objects must be in the same order)."""
+    out = []
+    for u, g in zip(noisy, truth):
+        if [o.id for o in u.new_objects] != [o.id for o in g.new_objects]:
+            raise ValueError(f"scene {u.scene_id} step {u.step}: noisy and true objects differ")
+        c, b, f = objects_to_arrays(u.new_objects, vocab, feature_dim)
+        _, bg, fg = objects_to_arrays(g.new_objects, vocab, feature_dim)
+        out.append(StepBatch([o.id for o in u.new_objects], list(u.new_relations), torch.from_numpy(c),
+                             torch.from_numpy(b), torch.from_numpy(f), torch.from_numpy(bg), torch.from_numpy(fg)))
+    return out
+
+
+def run_batch(net: SceneGraphNet, seqs: Sequence[Sequence[StepBatch]], weights: LossWeights,
+              collect_errors: bool = False) -> tuple[torch.Tensor, int, dict]:
+    """Run B step sequences in parallel; return (node-weighted mean loss, #nodes, error sums).
+
+    Each step encodes the new nodes of every scene that still has a step, in one local graph.
+    Cache entries and CLS states are detached (no gradient into earlier steps).
+    """
+    b = len(seqs)
+    caches: list[dict[int, torch.Tensor]] = [dict() for _ in range(b)]
+    cls_states = [net.encoder.cls_init for _ in range(b)]
+    total = None
+    nodes = 0
+    sums = {"pos_cm": 0.0, "size_cm": 0.0, "ang_deg": 0.0, "layout": 0.0, "shape": 0.0}
+    for k in range(max((len(s) for s in seqs), default=0)):
+        active = [i for i in range(b) if k < len(seqs[i]) and seqs[i][k].ids]
+        if not active:
+            continue
+        steps = [seqs[i][k] for i in active]
+        graph = build_local_graph([GraphPart(s.ids, s.relations, caches[i]) for i, s in zip(active, steps)],
+                                  net.encoder.cls_predicate, net.uses_cls)
+        classes = torch.cat([s.classes for s in steps])
+        boxes_in = torch.cat([s.boxes_in for s in steps])
+        feats_in = torch.cat([s.feats_in for s in steps])
+        cls_in = torch.stack([cls_states[i] for i in active]) if net.uses_cls else None
+        states, eg, cls_out = net.encode(graph, classes, boxes_in, feats_in, cls_in)
+        p_boxes, p_feats = net.decode(states[:, -1], eg, classes, boxes_in, feats_in)
+        gt_boxes = torch.cat([s.boxes_gt for s in steps])
+        loss, parts = total_loss(p_boxes, p_feats, gt_boxes, torch.cat([s.feats_gt for s in steps]), weights)
+        n = classes.shape[0]
+        total = loss * n if total is None else total + loss * n
+        nodes += n
+        sums["layout"] += parts["layout"] * n
+        sums["shape"] += parts["shape"] * n
+        if collect_errors:
+            for key, v in box_errors(p_boxes.detach(), gt_boxes).items():
+                sums[key] += float(v.sum())
+        detached = states.detach()
+        row = 0
+        for j, (i, s) in enumerate(zip(active, steps)):
+            for node in s.ids:
+                caches[i][node] = detached[row]
+                row += 1
+            if net.uses_cls:
+                cls_states[i] = cls_out[j].detach()
+    if total is None:
+        return torch.zeros(()), 0, sums
+    return total / nodes, nodes, sums
+
+
+def _full_graph_sample(updates: Sequence[IncrementalUpdate], k: int) -> list[IncrementalUpdate]:
+    """The accumulated graph after ``k`` steps as one update (Baseline 1 training)."""
+    return merge_steps(list(updates[:k]), 1)
+
+
+class Trainer:
+    """Trains one method's network on in-memory scenes.
+
+    Args:
+        config: the run's :class:`TrainConfig` (``data`` and ``out`` are not used here).
+        train_scenes, val_scenes: ground-truth rooms.
+        feature_dim: shape-feature length D (from the asset database).
+        vocab: class/predicate vocabulary.
+        sequences: optional ready sequences per scene id (else built with ``build_sequence``).
+    """
+
+    def __init__(self, config: TrainConfig, train_scenes: Sequence[Scene], val_scenes: Sequence[Scene],
+                 feature_dim: int, vocab: Vocabulary = DEFAULT_VOCABULARY,
+                 sequences: dict[str, list[IncrementalUpdate]] | None = None):
+        from inc3d.methods import method_spec
+
+        if not train_scenes:
+            raise ValueError("training needs at least one training room, got none")
+        self.config, self.vocab, self.feature_dim = config, vocab, feature_dim
+        self.spec = method_spec(config.method)
+        self.model_config = ModelConfig(**{**config.model.to_dict(), "context": self.spec.context})
+        self.curriculum = CurriculumConfig(**{**config.curriculum.to_dict(), "enabled": self.spec.curriculum})
+        self.stats = NormStats.from_scenes(train_scenes, feature_dim)
+        self.train_seqs = [self._sequence(s, sequences) for s in train_scenes]
+        self.val_seqs = [self._sequence(s, sequences) for s in val_scenes]
+        torch.manual_seed(config.seed)
+        self.net = SceneGraphNet(self.model_config, vocab, feature_dim, self.stats)
+        self.optim = torch.optim.Adam(self.net.parameters(), lr=config.lr)
+        self.history: list[dict] = []
+
+    @staticmethod
+    def _sequence(scene: Scene, sequences) -> list[IncrementalUpdate]:
+        if sequences is not None and scene.scene_id in sequences:
+            return sequences[scene.scene_id]
+        from inc3d.datasets.sequences import build_sequence
+
+        return build_sequence(scene)
+
+    def _epoch_batches(self, epoch: int) -> list[list[list[StepBatch]]]:
+        cfg = self.config
+        rng = np.random.default_rng([cfg.seed, epoch])
+        lengths = [len(s) for s in self.train_seqs]
+        batches = []
+        for idx, n_steps in plan_epoch(lengths, epoch, cfg.epochs, cfg.batch_size, self.curriculum, rng):
+            seqs = []
+            for i in idx:
+                truth = self.train_seqs[i]
+                noisy = perturb_sequence(truth, cfg.noise, seed=int(rng.integers(2**31)))
+                if self.spec.regime == "full":
+                    k = int(rng.integers(1, len(truth) + 1))
+                    truth, noisy = _full_graph_sample(truth, k), _full_graph_sample(noisy, k)
+                else:
+                    truth, noisy = merge_steps(truth, n_steps), merge_steps(noisy, n_steps)
+                seqs.append(to_steps(noisy, truth, self.vocab, self.feature_dim))
+            batches.append(seqs)
+        return batches
+
+    def _val_batches(self) -> list[list[list[StepBatch]]]:
+        if not hasattr(self, "_val_cache"):
+            rng = np.random.default_rng([self.config.seed + 1])
+            seqs = []
+            for truth in self.val_seqs:
+                noisy = perturb_sequence(truth, self.config.noise, seed=int(rng.integers(2**31)))
+                if self.spec.regime == "full":
+                    truth, noisy = _full_graph_sample(truth, len(truth)), _full_graph_sample(noisy, len(noisy))
+                seqs.append(to_steps(noisy, truth, self.vocab, self.feature_dim))
+            bs = self.config.batch_size
+            self._val_cache = [seqs[i:i + bs] for i in range(0, len(seqs), bs)]
+        return self._val_cache
+
+    def validate(self) -> dict:
+        """Validation loss and mean errors (cm, cm, deg) over all validation nodes."""
+        self.net.eval()
+        tot, nodes = 0.0, 0
+        sums = {"pos_cm": 0.0, "size_cm": 0.0, "ang_deg": 0.0}
+        with torch.no_grad():
+            for batch in self._val_batches():
+                loss, n, s = run_batch(self.net, batch, self.config.loss, collect_errors=True)
+                tot += float(loss) * n
+                nodes += n
+                for k in sums:
+                    sums[k] += s[k]
+        if nodes == 0:
+            return {"val_loss": float("nan"), "val_pos_cm": float("nan"), "val_size_cm": float("nan"),
+                    "val_ang_deg": float("nan")}
+        return {"val_loss": tot / nodes, **{f"val_{k}": v / nodes for k, v in sums.items()}}
+
+    def fit(self) -> tuple[SceneGraphNet, list[dict]]:
+        """Train for ``config.epochs`` (or until ``max_minutes``); returns the best-validation network."""
+        cfg = self.config
+        torch.set_num_threads(cfg.num_threads)
+        start = time.perf_counter()
+        best = (math.inf, copy.deepcopy(self.net.state_dict()), -1)
+        for epoch in range(cfg.epochs):
+            self.net.train()
+            batches = self._epoch_batches(epoch)
+            tot, nodes = 0.0, 0
+            bar = tqdm(batches, desc=f"{cfg.method}-{cfg.category} epoch {epoch + 1}/{cfg.epochs}",
+                       disable=not cfg.progress, leave=False)
+            for batch in bar:
+                loss, n, _ = run_batch(self.net, batch, cfg.loss)
+                if n == 0:
+                    continue
+                self.optim.zero_grad()
+                loss.backward()
+                self.optim.step()
+                tot += float(loss.detach()) * n
+                nodes += n
+                bar.set_postfix(loss=f"{tot / nodes:.4f}")
+            max_len = max(len(s) for s in self.train_seqs)
+            row = {"epoch": epoch + 1, "train_loss": tot / max(nodes, 1),
+                   "max_steps": step_cap(epoch, cfg.epochs, max_len, self.curriculum) if self.curriculum.enabled
+                   else -1}
+            row.update(self.validate() if self.val_seqs else {"val_loss": row["train_loss"]})
+            row["seconds"] = round(time.perf_counter() - start, 2)
+            self.history.append(row)
+            if cfg.progress:
+                tqdm.write(" ".join(f"{k}={v:.4g}" if isinstance(v, float) else f"{k}={v}" for k, v in row.items()))
+            if row["val_loss"] < best[0]:
+                best = (row["val_loss"], copy.deepcopy(self.net.state_dict()), epoch + 1)
+            if cfg.max_minutes and time.perf_counter() - start > 60 * cfg.max_minutes:
+                break
+        self.net.load_state_dict(best[1])
+        self.best_epoch = best[2]
+        self.net.eval()
+        return self.net, self.history
+
+
+def write_log(path: str | os.PathLike, history: list[dict]) -> Path:
+    """Write the per-epoch losses as CSV."""
+    path = Path(path)
+    keys: list[str] = []
+    for row in history:
+        keys += [k for k in row if k not in keys]
+    with open(path, "w", newline="") as fh:
+        w = csv.DictWriter(fh, fieldnames=keys)
+        w.writeheader()
+        w.writerows(history)
+    return path
+
+
+def train_from_config(config: TrainConfig) -> Path:
+    """Load ``config.data``, train, and write ``{out}/{method}-{category}.pt`` and ``.log.csv``."""
+    from inc3d.assets import AssetDatabase
+    from inc3d.datasets.sgfront import load_split
+    from inc3d.methods import checkpoint_path
+    from inc3d.train.checkpoint import save_checkpoint
+
+    data = Path(config.data)
+    assets = AssetDatabase.load(data / "assets")
+    train = load_split(data, config.category, "train", assets)
+    val = load_split(data, config.category, "val", assets)
+    if config.max_train_rooms:
+        train = train[:config.max_train_rooms]
+    trainer = Trainer(config, train, val, assets.feature_dim)
+    net, history = trainer.fit()
+    path = checkpoint_path(config.out, config.method, config.category)
+    meta = {**config.to_dict(), "best_epoch": trainer.best_epoch, "train_rooms": len(train), "val_rooms": len(val)}
+    save_checkpoint(path, net, config.method, config.category, trainer.stats, meta, history)
+    write_log(path.with_suffix(".log.csv"), history)
+    (path.with_suffix(".log.json")).write_text(json.dumps({"config": meta, "history": history}, indent=1))
+    return path
