@@ -1,0 +1,1 @@
+"""Room layouts per category (bedroom, livingroom, diningroom) and their building blocks."""
