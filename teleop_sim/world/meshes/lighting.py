@@ -1,0 +1,158 @@
+"""Lighting: lamp (table and floor lamps) and pendant_lamp (hung from the ceiling by a cord).
+
+A pendant lamp's box spans from its lowest point up to the ceiling mount: the top of its
+extents is the ceiling canopy, so the world places it with its box top at the ceiling height.
+Lamp shades are open surfaces (no caps), as in real lamp meshes.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from teleop_sim.world.meshes import Family
+from teleop_sim.world.meshes.parts import block, disc, dome, frustum, join, rod, sphere, vcyl
+
+LAMP_VARIANTS = (
+    "table: disc base, stem, cone shade", "table: round jar base, drum shade", "table: square base, stem, cylinder shade",
+    "table: mushroom dome on a column", "table: globe on a short stem", "floor: tripod legs, drum shade",
+    "floor: disc base, tall stem, cone shade", "floor: arc lamp with a hanging dome",
+    "floor: light column", "table: desk lamp with a jointed arm and small cone",
+)
+
+
+def lamp(rng, v):
+    table = v in (0, 1, 2, 3, 4, 9)
+    h = rng.uniform(0.4, 0.7) if table else rng.uniform(1.4, 1.8)
+    rs = rng.uniform(0.12, 0.22) if table else rng.uniform(0.18, 0.28)
+    sh = rs * rng.uniform(0.8, 1.3)  # shade height
+    parts = []
+    if v == 0:
+        parts += [disc(0, 0, 0.0, 0.03, rs * 0.55), vcyl(0, 0, 0.03, h - sh * 0.6, 0.012, 8),
+                  frustum(0, 0, h - sh, h, rs, rs * 0.55, 24, cap_bottom=False, cap_top=False)]
+    elif v == 1:
+        rb = rs * rng.uniform(0.55, 0.75)
+        jar = sphere([0, 0, 0], 1.0, 2)
+        jar.apply_scale([rb, rb, (h - sh) * 0.4])
+        jar.apply_translation([0, 0, (h - sh) * 0.4])
+        parts += [jar, vcyl(0, 0, (h - sh) * 0.75, h - sh * 0.5, 0.012, 8),
+                  frustum(0, 0, h - sh, h, rs, rs, 24, cap_bottom=False, cap_top=False)]
+    elif v == 2:
+        b = rs * 0.8
+        parts += [block(-b / 2, b / 2, -b / 2, b / 2, 0.0, 0.05), block(-0.012, 0.012, -0.012, 0.012, 0.05, h - sh * 0.5),
+                  frustum(0, 0, h - sh * 1.2, h, rs * 0.8, rs * 0.8, 24, cap_bottom=False, cap_top=False)]
+    elif v == 3:
+        rc = rng.uniform(0.04, 0.07)
+        parts += [disc(0, 0, 0.0, 0.03, rs * 0.6), vcyl(0, 0, 0.03, h - sh * 0.4, rc, 16),
+                  dome(0, 0, h - sh * 0.6, rs, sh * 0.6, downward=True)]
+    elif v == 4:
+        rg = rs * 0.9
+        parts += [disc(0, 0, 0.0, 0.025, rg * 0.6), vcyl(0, 0, 0.025, h - 2 * rg + 0.02, 0.02, 8),
+                  sphere([0, 0, h - rg], rg, 2)]
+    elif v == 5:
+        leg_top = h - sh
+        for a in (0.0, 2 * np.pi / 3, 4 * np.pi / 3):
+            parts.append(rod([rs * 1.1 * np.cos(a), rs * 1.1 * np.sin(a), 0.0], [0, 0, leg_top], 0.012, 6))
+        parts += [vcyl(0, 0, leg_top - 0.1, h - sh * 0.5, 0.012, 8),
+                  frustum(0, 0, h - sh, h, rs, rs, 24, cap_bottom=False, cap_top=False)]
+    elif v == 6:
+        parts += [disc(0, 0, 0.0, 0.03, rs * 0.7), vcyl(0, 0, 0.03, h - sh * 0.6, 0.012, 8),
+                  frustum(0, 0, h - sh, h, rs * 1.1, rs * 0.5, 24, cap_bottom=False, cap_top=False)]
+    elif v == 7:
+        h = rng.uniform(1.8, 2.1)
+        reach = rng.uniform(0.9, 1.4)
+        b = 0.3
+        parts.append(block(-reach / 2 - b / 2, -reach / 2 + b / 2, -b / 2, b / 2, 0.0, 0.06))
+        n = 10
+        pts = [(-reach / 2 + reach * (1 - np.cos(t * np.pi / 2)), 0.0, 0.06 + (h - 0.06) * np.sin(t * np.pi * 0.55) / np.sin(np.pi * 0.55))
+               for t in np.linspace(0, 1, n)]
+        for p0, p1 in zip(pts[:-1], pts[1:]):
+            parts.append(rod(p0, p1, 0.012, 6))
+        tip = pts[-1]
+        parts.append(dome(tip[0], tip[1], tip[2] - sh * 0.6, rs, sh * 0.5, downward=True))
+    elif v == 8:
+        b = rng.uniform(0.15, 0.25)
+        parts += [block(-b / 2, b / 2, -b / 2, b / 2, 0.0, 0.04), block(-b / 3, b / 3, -b / 3, b / 3, 0.04, h)]
+    elif v == 9:
+        base_r = rs * 0.6
+        z1 = h * 0.55
+        reach = rng.uniform(0.25, 0.4)
+        elbow = [reach * 0.5, 0.0, h * 0.95]
+        head = [reach, 0.0, h * 0.75]
+        parts += [disc(0, 0, 0.0, 0.03, base_r), rod([0, 0, 0.03], [0.0, 0, z1], 0.01, 6),
+                  rod([0, 0, z1], elbow, 0.01, 6), rod(elbow, head, 0.01, 6),
+                  frustum(head[0], 0, head[2] - 0.12, head[2], 0.08, 0.03, 16, cap_bottom=False, cap_top=True)]
+    else:
+        raise ValueError(f"lamp variant {v} out of range")
+    return join(parts)
+
+
+PENDANT_VARIANTS = (
+    "dome shade", "cone shade", "drum shade", "globe", "chandelier with candle arms",
+    "cluster of three globes at different drops", "linear bar on two cords", "ring on three cords",
+    "bell: dome over a cylinder", "two stacked cones",
+)
+
+
+def _cord(x, y, z0, z1):
+    return vcyl(x, y, z0, z1, 0.005, sections=6)
+
+
+def pendant_lamp(rng, v):
+    top = rng.uniform(0.5, 1.1)  # drop from the ceiling to the shade bottom
+    rs = rng.uniform(0.12, 0.3)
+    sh = rs * rng.uniform(0.5, 1.0)
+    parts = [disc(0, 0, top - 0.03, top, 0.07, sections=16)]
+    zs = 0.0  # shade bottom
+    if v == 0:
+        parts += [_cord(0, 0, sh * 0.9, top - 0.03), dome(0, 0, zs, rs, sh, downward=True)]
+    elif v == 1:
+        parts += [_cord(0, 0, sh, top - 0.03), frustum(0, 0, zs, sh, rs, 0.03, 24, cap_bottom=False, cap_top=True)]
+    elif v == 2:
+        parts += [_cord(0, 0, sh, top - 0.03), frustum(0, 0, zs, sh, rs, rs, 24, cap_bottom=False, cap_top=False),
+                  rod([-rs, 0, sh], [rs, 0, sh], 0.004, 4)]
+    elif v == 3:
+        parts += [_cord(0, 0, 2 * rs - 0.01, top - 0.03), sphere([0, 0, rs], rs, 2)]
+    elif v == 4:
+        n = int(rng.integers(5, 9))
+        arm_z = sh * 0.5
+        parts += [_cord(0, 0, arm_z, top - 0.03), vcyl(0, 0, 0.0, arm_z + 0.1, 0.02, 10)]
+        for k in range(n):
+            a = 2 * np.pi * k / n
+            tip = [rs * np.cos(a), rs * np.sin(a), arm_z]
+            parts += [rod([0, 0, arm_z - 0.05], tip, 0.008, 6), vcyl(tip[0], tip[1], arm_z, arm_z + 0.1, 0.012, 8)]
+    elif v == 5:
+        r = rs * 0.5
+        drops = sorted(rng.uniform(0.0, 0.4, size=3))
+        for k, a in enumerate((0.0, 2 * np.pi / 3, 4 * np.pi / 3)):
+            x, y = 1.3 * r * np.cos(a), 1.3 * r * np.sin(a)
+            z = drops[k]
+            parts += [_cord(x, y, z + 2 * r - 0.01, top - 0.03), sphere([x, y, z + r], r, 2)]
+        parts[0] = block(-1.3 * r - 0.03, 1.3 * r + 0.03, -1.3 * r - 0.03, 1.3 * r + 0.03, top - 0.03, top)
+    elif v == 6:
+        length = rng.uniform(0.8, 1.4)
+        parts = [block(-0.05, 0.05, -length / 2 + 0.05, length / 2 - 0.05, top - 0.03, top),
+                 block(-0.05, 0.05, -length / 2, length / 2, 0.0, 0.06)]
+        for y in (-length / 2 + 0.1, length / 2 - 0.1):
+            parts.append(_cord(0, y, 0.06, top - 0.03))
+    elif v == 7:
+        n = 16
+        ring = [(rs * np.cos(2 * np.pi * k / n), rs * np.sin(2 * np.pi * k / n), 0.02) for k in range(n)]
+        for k in range(n):
+            parts.append(rod(ring[k], ring[(k + 1) % n], 0.02, 6))
+        for k in range(0, n, n // 3 + 1):
+            parts.append(rod([ring[k][0], ring[k][1], 0.02], [0, 0, top - 0.03], 0.004, 4))
+    elif v == 8:
+        parts += [_cord(0, 0, sh * 1.4, top - 0.03), dome(0, 0, sh * 0.6, rs, sh * 0.8, downward=True),
+                  frustum(0, 0, zs, sh * 0.6, rs, rs, 24, cap_bottom=False, cap_top=False)]
+    elif v == 9:
+        parts += [_cord(0, 0, sh * 1.6, top - 0.03), frustum(0, 0, zs, sh * 0.8, rs, rs * 0.5, 24, cap_bottom=False, cap_top=False),
+                  frustum(0, 0, sh * 0.8, sh * 1.6, rs * 0.6, 0.03, 24, cap_bottom=False, cap_top=True)]
+    else:
+        raise ValueError(f"pendant_lamp variant {v} out of range")
+    return join(parts)
+
+
+FAMILIES = {
+    "lamp": Family("lamp", LAMP_VARIANTS, lamp),
+    "pendant_lamp": Family("pendant_lamp", PENDANT_VARIANTS, pendant_lamp),
+}
