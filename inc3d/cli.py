@@ -10,7 +10,9 @@ import importlib
 import sys
 
 #: Modules that contribute subcommands.
-COMMAND_MODULES: list[str] = []
+COMMAND_MODULES: list[str] = [
+    "inc3d.train.command",
+]
 
 
 def build_parser() -> argparse.ArgumentParser:
