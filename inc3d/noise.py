@@ -36,6 +36,8 @@ from inc3d.graph import IncrementalUpdate, Relation
 from inc3d.vocab import FINE_CLASSES, NUM_PREDICATES
 
 NO_NOISE = "none"
+#: The noise rates of the paper's Table 5 / Figure 5 (0 is the noise-free reference).
+PAPER_NOISE_RATES: tuple[float, ...] = (0.02, 0.05, 0.1, 0.2, 0.3)
 
 
 @dataclass
@@ -91,6 +93,25 @@ class NoiseResult:
     relabelled: dict[int, tuple[str, str]] = field(default_factory=dict)
     changed_edges: list[tuple[int, int, int, int]] = field(default_factory=list)
     removed_edges: list[tuple[int, int]] = field(default_factory=list)
+
+
+def parse_noise(spec: str, seed: int = 0) -> NoiseConfig:
+    """``"none"`` or ``"KIND:RATE"`` (e.g. ``"missing_node:0.1"``) -> :class:`NoiseConfig`."""
+    if spec.strip() == NO_NOISE:
+        return NoiseConfig(seed=seed)
+    kind, sep, rate = spec.partition(":")
+    if not sep:
+        raise ValueError(f"noise must be 'none' or KIND:RATE (e.g. missing_node:0.1), got {spec!r}")
+    try:
+        value = float(rate)
+    except ValueError:
+        raise ValueError(f"noise rate in {spec!r} must be a number, got {rate!r}") from None
+    return NoiseConfig(kind.strip(), value, seed)
+
+
+def paper_noise_grid(seed: int = 0, rates=PAPER_NOISE_RATES) -> list[NoiseConfig]:
+    """Every noise kind at every rate (the paper's Table 5), without the noise-free reference."""
+    return [NoiseConfig(kind, r, seed) for kind in NOISE_TYPES for r in rates]
 
 
 def corrupted_count(rate: float, n: int) -> int:

@@ -13,6 +13,7 @@ import sys
 #: Modules that contribute subcommands, in the order they appear in ``--help``.
 COMMAND_MODULES = [
     "teleop_sim.world.command",
+    "teleop_sim.evaluate",
 ]
 
 

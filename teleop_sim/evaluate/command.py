@@ -1,0 +1,91 @@
+"""``teleop-sim evaluate``: play logs through methods and write results (argv parsed only here)."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from inc3d.noise import NoiseConfig, paper_noise_grid, parse_noise
+from teleop_sim.evaluate.playback import PACINGS, EvalConfig
+from teleop_sim.evaluate.session import EvaluationError
+from teleop_sim.evaluate.sweep import SweepConfig, run_sweep
+
+DEFAULT_METHODS = ("passthrough", "incremental3d", "incremental3d_nocurriculum", "baseline1", "baseline2")
+
+
+def expand_logs(paths) -> list[str]:
+    """Log files from paths: a directory contributes its ``*.mcap`` files (sorted)."""
+    out = []
+    for p in map(Path, paths):
+        if p.is_dir():
+            found = sorted(p.glob("*.mcap"))
+            if not found:
+                raise EvaluationError(f"directory {p} holds no .mcap log")
+            out += [str(f) for f in found]
+        else:
+            out.append(str(p))
+    return out
+
+
+def register(subparsers) -> None:
+    p = subparsers.add_parser("evaluate", help="play logs through methods; write per-update/session results",
+                              description=__doc__.splitlines()[0])
+    p.add_argument("logs", nargs="+", help="MCAP session logs, or directories of them")
+    p.add_argument("--methods", default=",".join(DEFAULT_METHODS), help="comma-separated method names")
+    p.add_argument("--out", required=True, help="results directory (resumable)")
+    p.add_argument("--noise", action="append", default=None,
+                   help="'none' or KIND:RATE (repeatable), e.g. missing_node:0.1")
+    p.add_argument("--noise-sweep", action="store_true",
+                   help="add every noise kind at 2, 5, 10, 20, 30 %% (the paper's Table 5)")
+    p.add_argument("--noise-seed", type=int, default=0, help="seed of the noise draws")
+    p.add_argument("--pacing", choices=PACINGS, default="realtime",
+                   help="realtime: hand updates over at arrival; afap: back to back")
+    p.add_argument("--points", type=int, default=1000, help="surface points per object for CD / F-score")
+    p.add_argument("--seed", type=int, default=0, help="surface-sampling seed")
+    p.add_argument("--assets", default=None, help="asset database dir (default: from the log config)")
+    p.add_argument("--checkpoints", default="checkpoints", help="checkpoint directory")
+    p.add_argument("--workers", type=int, default=None, help="local worker processes (0 = in process)")
+    p.add_argument("--scheduler", default=None, help="Dask scheduler address, e.g. tcp://10.0.0.5:8786")
+    p.add_argument("--foxglove", action="store_true", help="also write Foxglove MCAPs (noise-free units)")
+    p.add_argument("--foxglove-meshes", action="store_true", help="meshes instead of cubes in Foxglove output")
+    p.set_defaults(func=main)
+
+
+def config_from_args(args) -> SweepConfig:
+    noises = [parse_noise(s, args.noise_seed) for s in (args.noise or ["none"])]
+    if args.noise_sweep:
+        noises += [n for n in paper_noise_grid(args.noise_seed) if n.label not in {m.label for m in noises}]
+        if not any(n.label == "none" for n in noises):
+            noises.insert(0, NoiseConfig(seed=args.noise_seed))
+    methods = [m.strip() for m in args.methods.split(",") if m.strip()]
+    return SweepConfig(expand_logs(args.logs), methods, args.out, noises,
+                       EvalConfig(pacing=args.pacing, n_points=args.points, seed=args.seed),
+                       args.assets, args.checkpoints, args.workers, args.scheduler, args.foxglove,
+                       args.foxglove_meshes)
+
+
+def main(args) -> int:
+    try:
+        config = config_from_args(args)
+        return evaluate(config)
+    except (EvaluationError, ValueError) as e:
+        print(f"teleop-sim evaluate: error: {e}", file=sys.stderr)
+        return 2
+
+
+def evaluate(config: SweepConfig, client=None) -> int:
+    """Run a sweep with a progress bar; print a one-line summary; exit code 1 when units failed."""
+    from tqdm import tqdm
+
+    n = len(config.units())
+    with tqdm(total=n, desc="evaluate", unit="unit", file=sys.stderr, disable=None) as bar:
+        res = run_sweep(config, client=client, progress=lambda st: bar.update(1))
+        bar.update(n - bar.n)
+    print(f"{len(res.computed)} units computed, {len(res.skipped)} already done, {len(res.failed)} failed "
+          f"-> {res.out_dir}")
+    for key, err in res.failed.items():
+        print(f"  failed {key}: {err}", file=sys.stderr)
+    if res.failed and not res.computed and not res.skipped:
+        raise EvaluationError("no unit could be evaluated: " + "; ".join(sorted(set(res.failed.values()))))
+    return 1 if res.failed else 0

@@ -1,0 +1,293 @@
+"""Play one session through one generator and measure time, latency, rate and accuracy.
+
+Per update (one row of ``updates.parquet``):
+
+- ``compute_ns``: from the update handed to the generator to its placed meshes out: the
+  generator's ``apply`` (encoding, decoding, retrieval) plus placing every returned asset mesh in
+  the world (vertices transformed by the object's transform), timed with ``clock`` (default
+  :func:`time.perf_counter_ns`). This is what the paper's Table 1 times.
+- ``start_ns`` / ``finish_ns``: on a *virtual* operator clock (log time base, nanoseconds), so
+  nothing sleeps and tests get exact numbers:
+
+  * ``realtime``: an update is handed over when it arrives, or when the generator has finished the
+    previous one, whichever is later: ``start = max(arrival, previous finish)``,
+    ``finish = start + compute``. A slow method queues, and its latency shows it.
+  * ``afap`` (as fast as possible): updates are handed over back to back regardless of arrival
+    (``start = previous finish``, the first at its arrival); ``latency_ns`` is then the link delay
+    plus the compute time (no queueing), and the rate is the generator's throughput.
+- ``latency_ns``: end-to-end, robot send to placed meshes (``finish - send`` in realtime).
+- ``queue_ns``: ``start - arrival`` (realtime), 0 in afap. ``link_ns``: ``arrival - send``.
+- ``rate_hz``: 1e9 / (finish_i - finish_{i-1}); NaN for the first update.
+- layout errors (mean E_pos cm, E_size cm, E_ang deg) of the objects this update placed, paired
+  with the ground truth by object id.
+
+Per object of the ground truth, after the last update (``objects.parquet``): the final placed box,
+E_pos / E_size / E_ang, and the Chamfer distance and F-score@t between the generated mesh (the
+retrieved asset placed on the predicted box; a box when no asset was retrieved) and the GT mesh (the
+GT asset placed on the GT box), each sampled with ``n_points`` area-weighted points in metres,
+with the *same* seed for both (common random numbers: identical placed meshes give identical
+points, so an exact reconstruction scores CD 0 and F-score 1 at any ``n_points``). An
+object that was never generated (lost on the link, removed by noise) is *missing*: it counts as one
+point at its GT centre for CD and F-score 0 (:func:`inc3d.metrics.missing_object_metrics`); it has
+no layout error (NaN, excluded from layout means, counted in ``n_missing``).
+
+The session row (``summary``) aggregates both.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+import zlib
+from dataclasses import dataclass, field
+from typing import Callable
+
+import numpy as np
+import pandas as pd
+import trimesh
+
+from inc3d.assets import AssetDatabase
+from inc3d.graph import Box
+from inc3d.metrics import (CHAMFER_DIRECTIONS, DEFAULT_FSCORE_THRESHOLD, DEFAULT_NUM_POINTS, layout_errors,
+                           object_shape_metrics, sample_surface)
+from inc3d.noise import NoiseConfig, apply_noise
+from teleop_sim.evaluate.session import EvaluationError, SessionData
+
+PACINGS = ("realtime", "afap")
+_UNIT_CUBE = trimesh.creation.box(extents=(1.0, 1.0, 1.0))
+
+
+@dataclass
+class EvalConfig:
+    """How a session is played back and scored.
+
+    Attributes:
+        pacing: ``realtime`` (handed over at arrival; queueing shows in latency) or ``afap``.
+        n_points: surface points sampled per object mesh for CD and F-score.
+        fscore_threshold: F-score distance threshold in metres.
+        chamfer_directions: ``sum`` (Eq. 10, default) or ``mean`` of the two directed means.
+        seed: seed of the surface sampling and of the noise draws.
+        torch_threads: torch intra-op threads during playback (1 = the paper's one-thread timing).
+        keep_trace: keep the scene after each update (needed for the Foxglove export).
+    """
+
+    pacing: str = "realtime"  # realtime: handed over at arrival; afap: back to back
+    n_points: int = DEFAULT_NUM_POINTS  # surface points per object mesh
+    fscore_threshold: float = DEFAULT_FSCORE_THRESHOLD  # metres
+    chamfer_directions: str = "sum"  # Eq. 10: sum of the two directed means
+    seed: int = 0  # sampling and noise seed
+    torch_threads: int = 1  # torch threads while timing
+    keep_trace: bool = False  # keep per-update scenes (Foxglove export)
+
+    def __post_init__(self):
+        if self.pacing not in PACINGS:
+            raise ValueError(f"unknown pacing {self.pacing!r}; expected one of: {', '.join(PACINGS)}")
+        if int(self.n_points) < 1:
+            raise ValueError(f"n_points must be >= 1, got {self.n_points}")
+        if not self.fscore_threshold > 0:
+            raise ValueError(f"fscore_threshold must be > 0 metres, got {self.fscore_threshold}")
+        if self.chamfer_directions not in CHAMFER_DIRECTIONS:
+            raise ValueError(f"chamfer_directions must be one of {CHAMFER_DIRECTIONS}, got {self.chamfer_directions!r}")
+        if int(self.torch_threads) < 1:
+            raise ValueError(f"torch_threads must be >= 1, got {self.torch_threads}")
+        self.n_points, self.torch_threads, self.seed = int(self.n_points), int(self.torch_threads), int(self.seed)
+
+
+@dataclass
+class UnitResult:
+    """Results of one (session, method, noise) unit.
+
+    Attributes:
+        updates: one row per played update (see module docstring).
+        objects: one row per ground-truth object.
+        summary: the session row (flat dict of numbers and names).
+        trace: per update ``(finish_ns, {id: (cls, (7,) box array, asset_id)})`` when kept.
+    """
+
+    updates: pd.DataFrame
+    objects: pd.DataFrame
+    summary: dict
+    trace: list = field(default_factory=list)
+
+
+def _seed(*parts: int) -> int:
+    return int(np.random.SeedSequence([abs(int(p)) for p in parts]).generate_state(1)[0])
+
+
+def _place(placed, assets: AssetDatabase) -> dict[int, tuple[np.ndarray, np.ndarray]]:
+    """Placed meshes: object id -> (world vertices (V, 3), faces (F, 3)); a box when no asset."""
+    out = {}
+    for p in placed:
+        mesh = assets.mesh(p.asset_id) if p.asset_id is not None and p.asset_id in assets else _UNIT_CUBE
+        t = np.asarray(p.transform, dtype=np.float64)
+        out[p.id] = (np.asarray(mesh.vertices) @ t[:3, :3].T + t[:3, 3], mesh.faces)
+    return out
+
+
+def _gt_points(obj, assets: AssetDatabase, n: int, seed: int) -> np.ndarray:
+    mesh = assets.mesh(obj.asset_id) if obj.asset_id is not None and obj.asset_id in assets else _UNIT_CUBE
+    t = obj.box.transform()
+    return sample_surface(np.asarray(mesh.vertices) @ t[:3, :3].T + t[:3, 3], mesh.faces, n, _seed(seed, obj.id, 0))
+
+
+def _pctl(x, q) -> float:
+    x = np.asarray(x, dtype=np.float64)
+    x = x[np.isfinite(x)]
+    return float(np.percentile(x, q)) if x.size else math.nan
+
+
+def _mean(x) -> float:
+    x = np.asarray(x, dtype=np.float64)
+    x = x[np.isfinite(x)]
+    return float(x.mean()) if x.size else math.nan
+
+
+def evaluate_session(session: SessionData, generator, method: str, assets: AssetDatabase,
+                     noise: NoiseConfig | None = None, config: EvalConfig | None = None,
+                     clock: Callable[[], int] = time.perf_counter_ns) -> UnitResult:
+    """Play ``session`` through ``generator`` (an :class:`inc3d.methods.Generator`) and score it.
+
+    Args:
+        session: the received updates and the ground truth.
+        generator: object with ``reset(scene_id)``, ``apply(update) -> list[PlacedObject]``, ``scene()``.
+        method: the method's name (stored in the rows).
+        assets: asset database with the meshes of both the ground truth and the retrieved assets.
+        noise: scene-graph noise applied to the received updates before playback (seeded by
+            ``noise.seed`` and the session id, so sessions get different but reproducible draws).
+        config: playback settings.
+        clock: integer-nanosecond clock used to time each update (tests pass a fake one).
+    """
+    config = config or EvalConfig()
+    noise = noise or NoiseConfig()
+    gt = session.ground_truth
+    gt_by_id = gt.object_by_id()
+    arrivals = session.arrivals
+    received_ids = {o.id for a in arrivals for o in a.update.new_objects}
+    noisy = apply_noise([a.update for a in arrivals],
+                        NoiseConfig(noise.kind, noise.rate, _seed(noise.seed, config.seed, zlib.crc32(session.session_id.encode()))),
+                        classes=assets.classes or None)
+
+    threads = None
+    try:
+        import torch
+        threads = torch.get_num_threads()
+        torch.set_num_threads(config.torch_threads)
+    except ImportError:  # pragma: no cover - torch is a dependency
+        pass
+    try:
+        generator.reset(gt.scene_id)
+        rows, trace, meshes = [], [], {}
+        prev_finish = None
+        for a, upd in zip(arrivals, noisy.updates):
+            t0 = clock()
+            placed = list(generator.apply(upd)) if (upd.new_objects or upd.new_relations) else []
+            placed_meshes = _place(placed, assets)
+            compute = int(clock() - t0)
+            if config.pacing == "realtime":
+                start = a.arrival_time_ns if prev_finish is None else max(a.arrival_time_ns, prev_finish)
+            else:
+                start = a.arrival_time_ns if prev_finish is None else prev_finish
+            finish = start + compute
+            link = a.arrival_time_ns - a.send_time_ns
+            latency = finish - a.send_time_ns if config.pacing == "realtime" else link + compute
+            meshes.update(placed_meshes)
+            pairs = [(p.box, gt_by_id[p.id].box) for p in placed if p.id in gt_by_id]
+            err = layout_errors([b for b, _ in pairs], [g for _, g in pairs])
+            rows.append({
+                "step": int(upd.step), "sequence": int(a.sequence), "n_new": len(upd.new_objects),
+                "n_relations": len(upd.new_relations), "n_placed": len(placed),
+                "wire_bytes": int(a.wire_bytes),
+                "send_ns": int(a.send_time_ns), "arrival_ns": int(a.arrival_time_ns), "start_ns": int(start),
+                "finish_ns": int(finish), "compute_ns": compute, "link_ns": int(link),
+                "queue_ns": int(start - a.arrival_time_ns) if config.pacing == "realtime" else 0,
+                "latency_ns": int(latency),
+                "rate_hz": math.nan if prev_finish is None or finish == prev_finish else 1e9 / (finish - prev_finish),
+                "e_pos_cm": _mean(err.pos_cm), "e_size_cm": _mean(err.size_cm), "e_ang_deg": _mean(err.ang_deg),
+            })
+            prev_finish = finish
+            if config.keep_trace:
+                trace.append((int(finish), {i: (p.cls, p.box.as_array(), p.asset_id)
+                                            for i, p in generator.scene().items()}))
+        final = dict(generator.scene())
+    finally:
+        if threads is not None:
+            import torch
+            torch.set_num_threads(threads)
+
+    missing_ids = {i for i in gt_by_id if i not in final}
+    obj_rows = []
+    for obj in gt.objects:
+        gt_pts = _gt_points(obj, assets, config.n_points, config.seed)
+        p = final.get(obj.id)
+        row = {"object_id": obj.id, "gt_cls": obj.cls, "coarse": obj.coarse, "gt_asset": obj.asset_id,
+               "missing": p is None, "received": obj.id in received_ids,
+               "removed_by_noise": obj.id in noisy.removed_nodes,
+               **{f"gt_{k}": v for k, v in zip(("cx", "cy", "cz", "sx", "sy", "sz", "yaw"), obj.box.as_array())}}
+        if p is None:
+            cd, f = object_shape_metrics(None, gt_pts, obj.box.centre, config.fscore_threshold, config.chamfer_directions)
+            row.update(pred_cls=None, pred_asset=None, e_pos_cm=math.nan, e_size_cm=math.nan, e_ang_deg=math.nan,
+                       **{f"pred_{k}": math.nan for k in ("cx", "cy", "cz", "sx", "sy", "sz", "yaw")})
+        else:
+            verts, faces = meshes.get(obj.id) or _place([p], assets)[obj.id]
+            pred_pts = sample_surface(verts, faces, config.n_points, _seed(config.seed, obj.id, 0))
+            cd, f = object_shape_metrics(pred_pts, gt_pts, obj.box.centre, config.fscore_threshold,
+                                         config.chamfer_directions)
+            e = layout_errors([p.box], [obj.box])
+            row.update(pred_cls=p.cls, pred_asset=p.asset_id, e_pos_cm=float(e.pos_cm[0]),
+                       e_size_cm=float(e.size_cm[0]), e_ang_deg=float(e.ang_deg[0]),
+                       **{f"pred_{k}": float(v) for k, v in zip(("cx", "cy", "cz", "sx", "sy", "sz", "yaw"),
+                                                                p.box.as_array())})
+        row.update(cd=cd, fscore=f, same_asset=(p is not None and p.asset_id == obj.asset_id))
+        obj_rows.append(row)
+
+    updates = pd.DataFrame(rows)
+    objects = pd.DataFrame(obj_rows)
+    ident = {"session": session.session_id, "scene_id": gt.scene_id, "room_type": session.room_type,
+             "link": session.link, "method": method, "noise_kind": noise.kind, "noise_rate": float(noise.rate),
+             "noise": noise.label, "pacing": config.pacing}
+    for df in (updates, objects):
+        for k, v in reversed(list(ident.items())):
+            df.insert(0, k, v)
+    summary = dict(ident)
+    summary.update(_session_summary(updates, objects, session, noisy, len(missing_ids), config))
+    return UnitResult(updates, objects, summary, trace)
+
+
+def _session_summary(updates: pd.DataFrame, objects: pd.DataFrame, session: SessionData, noisy, n_missing,
+                     config: EvalConfig) -> dict:
+    n = len(updates)
+    compute = updates["compute_ns"].to_numpy(dtype=np.float64) / 1e9 if n else np.zeros(0)
+    fin = updates["finish_ns"].to_numpy(dtype=np.int64) if n else np.zeros(0, dtype=np.int64)
+    if config.pacing == "realtime":
+        rate = (n - 1) * 1e9 / (fin[-1] - fin[0]) if n > 1 and fin[-1] > fin[0] else math.nan
+    else:
+        rate = 1.0 / compute.mean() if n and compute.mean() > 0 else math.nan
+    send = updates["send_ns"].to_numpy(dtype=np.int64) if n else np.zeros(0, dtype=np.int64)
+    arr = updates["arrival_ns"].to_numpy(dtype=np.int64) if n else np.zeros(0, dtype=np.int64)
+    span = (arr.max() - send.min()) / 1e9 if n else math.nan
+    wire = int(updates["wire_bytes"].sum()) if n else 0
+    return {
+        "n_updates": n, "n_sent": session.sent if session.sent is not None else n,
+        "n_objects_gt": int(len(objects)), "n_missing": int(n_missing),
+        "n_lost_link": int((~objects["received"]).sum()) if len(objects) else 0,
+        "n_removed_noise": int(objects["removed_by_noise"].sum()) if len(objects) else 0,
+        "noise_items": int(noisy.n_items), "noise_corrupted": int(noisy.n_corrupted),
+        "problems": int(session.problems),
+        "compute_s_mean": _mean(compute), "compute_s_median": _pctl(compute, 50), "compute_s_p95": _pctl(compute, 95),
+        "compute_hz": 1.0 / _mean(compute) if n and _mean(compute) > 0 else math.nan,
+        "update_rate_hz": rate,
+        "latency_ms_p50": _pctl(updates["latency_ns"] / 1e6, 50) if n else math.nan,
+        "latency_ms_p95": _pctl(updates["latency_ns"] / 1e6, 95) if n else math.nan,
+        "latency_ms_mean": _mean(updates["latency_ns"] / 1e6) if n else math.nan,
+        "queue_ms_mean": _mean(updates["queue_ns"] / 1e6) if n else math.nan,
+        "link_ms_p50": _pctl(updates["link_ns"] / 1e6, 50) if n else math.nan,
+        "link_ms_p95": _pctl(updates["link_ns"] / 1e6, 95) if n else math.nan,
+        "bytes_per_update": wire / n if n else math.nan,
+        "bandwidth_kbps": wire * 8 / 1e3 / span if n and span > 0 else math.nan,
+        "e_pos_cm": _mean(objects["e_pos_cm"]), "e_size_cm": _mean(objects["e_size_cm"]),
+        "e_ang_deg": _mean(objects["e_ang_deg"]),
+        "cd": _mean(objects["cd"]), "fscore": _mean(objects["fscore"]),
+        "retrieval_acc": _mean(objects["same_asset"].astype(float)) if len(objects) else math.nan,
+        "n_points": config.n_points, "fscore_threshold": config.fscore_threshold,
+        "chamfer_directions": config.chamfer_directions, "seed": config.seed,
+    }

@@ -1,0 +1,396 @@
+"""A sweep: every (session, method, noise) unit, in parallel, written as it goes, resumable.
+
+On disk (``OUT`` is the results directory)::
+
+    OUT/units/<session>__<method>__<noise>__<pacing>/
+        updates.parquet   one row per played update
+        objects.parquet   one row per ground-truth object (final scene)
+        session.json      the session row, plus the unit's spec
+    OUT/updates.parquet, OUT/objects.parquet, OUT/sessions.parquet   all units concatenated
+    OUT/summary.json      aggregates per (method, noise, pacing, room type), provenance, failures
+    OUT/foxglove/<session>__<method>.mcap   optional Foxglove export (noise-free units)
+
+A unit is written into a temporary directory and renamed into place when complete, so an
+interrupted sweep leaves only finished units under their final names; running the same sweep again
+skips them (``session.json`` present) and computes the rest. The concatenated files and the
+summary are rebuilt from the unit directories at the end (:func:`collect_results`).
+
+Execution: ``workers=0`` runs units in this process; ``workers>=1`` (default: the CPU count) on a
+:class:`concurrent.futures.ProcessPoolExecutor`; ``scheduler="tcp://host:8786"`` (or a
+``dask.distributed.Client`` passed as ``client``) on a Dask distributed cluster.
+"""
+
+from __future__ import annotations
+
+import concurrent.futures as cf
+import inspect
+import json
+import math
+import os
+import re
+import shutil
+import uuid
+import warnings
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Callable, Sequence
+
+import numpy as np
+import pandas as pd
+
+from inc3d.assets import AssetDatabase
+from inc3d.noise import NoiseConfig
+from teleop_sim.evaluate.playback import EvalConfig, UnitResult, evaluate_session
+from teleop_sim.evaluate.provenance import git_commit, machine_info
+from teleop_sim.evaluate.session import EvaluationError, SessionData, load_session
+
+RESULTS_FORMAT = "teleop-inc3d-results"
+RESULTS_VERSION = 1
+
+
+def default_method_factory(name: str, *, assets: AssetDatabase, checkpoint_dir: str, category: str):
+    """Build a generator through :func:`inc3d.methods.make_method` (passing what it accepts)."""
+    try:
+        from inc3d.methods import METHODS, make_method
+    except ImportError as e:
+        raise EvaluationError(f"cannot build method {name!r}: inc3d.methods is unavailable ({e})") from e
+    if name not in METHODS:
+        raise EvaluationError(f"unknown method {name!r}; expected one of: {', '.join(METHODS)}")
+    params = inspect.signature(make_method).parameters
+    kwargs = {"assets": assets, "checkpoint_dir": checkpoint_dir}
+    if "category" in params or any(p.kind is p.VAR_KEYWORD for p in params.values()):
+        kwargs["category"] = category
+    return make_method(name, **{k: v for k, v in kwargs.items()
+                                if k in params or any(p.kind is p.VAR_KEYWORD for p in params.values())})
+
+
+@dataclass
+class UnitSpec:
+    """One unit of work; picklable (sent to worker processes or Dask workers)."""
+
+    source: str | SessionData  # log path, or a ready session (tests)
+    method: str
+    noise: NoiseConfig
+    eval: EvalConfig
+    out_dir: str
+    assets_dir: str | None = None
+    checkpoint_dir: str = "checkpoints"
+    method_factory: Callable | None = None
+    foxglove: bool = False
+    foxglove_meshes: bool = False
+
+    @property
+    def session_id(self) -> str:
+        return self.source.session_id if isinstance(self.source, SessionData) else Path(self.source).stem
+
+    @property
+    def key(self) -> str:
+        raw = f"{self.session_id}__{self.method}__{self.noise.label}__{self.eval.pacing}"
+        return re.sub(r"[^A-Za-z0-9_.\-]", "_", raw)
+
+    def unit_dir(self) -> Path:
+        return Path(self.out_dir) / "units" / self.key
+
+
+@dataclass
+class SweepConfig:
+    """A whole sweep.
+
+    Attributes:
+        sources: log paths (or ready :class:`SessionData`).
+        methods: method names (``inc3d.methods.METHODS``).
+        out_dir: results directory.
+        noises: noise settings; each unit gets one.
+        eval: playback settings.
+        assets_dir: asset database directory; default: the log's ``assets_dir`` config entry, else
+            the procedural library rebuilt from the log's ``asset_seed`` (default 0).
+        checkpoint_dir: where ``{method}-{category}.pt`` live.
+        workers: 0 = in this process; None = one process per CPU; n = n processes.
+        scheduler: Dask scheduler address; overrides ``workers``.
+        foxglove: also write a Foxglove MCAP per noise-free (session, method).
+        foxglove_meshes: triangle-list models instead of cubes in the Foxglove export.
+        method_factory: callable(name, assets=, checkpoint_dir=, category=) -> generator.
+    """
+
+    sources: Sequence[str | os.PathLike | SessionData]
+    methods: Sequence[str]
+    out_dir: str | os.PathLike
+    noises: Sequence[NoiseConfig] = (NoiseConfig(),)
+    eval: EvalConfig = field(default_factory=EvalConfig)
+    assets_dir: str | os.PathLike | None = None
+    checkpoint_dir: str | os.PathLike = "checkpoints"
+    workers: int | None = None
+    scheduler: str | None = None
+    foxglove: bool = False
+    foxglove_meshes: bool = False
+    method_factory: Callable | None = None
+
+    def __post_init__(self):
+        if not self.sources:
+            raise ValueError("a sweep needs at least one log, got none")
+        if not self.methods:
+            raise ValueError("a sweep needs at least one method, got none")
+        if self.workers is not None and int(self.workers) < 0:
+            raise ValueError(f"workers must be >= 0, got {self.workers}")
+        self.noises = [n if isinstance(n, NoiseConfig) else NoiseConfig(*n) for n in self.noises]
+
+    def units(self) -> list[UnitSpec]:
+        out = []
+        for src in self.sources:
+            src = src if isinstance(src, SessionData) else str(src)
+            for m in self.methods:
+                for nz in self.noises:
+                    out.append(UnitSpec(src, m, nz, self.eval, str(self.out_dir),
+                                        None if self.assets_dir is None else str(self.assets_dir),
+                                        str(self.checkpoint_dir), self.method_factory,
+                                        self.foxglove and nz.label == "none", self.foxglove_meshes))
+        keys = [u.key for u in out]
+        dup = sorted({k for k in keys if keys.count(k) > 1})
+        if dup:
+            raise ValueError(f"two units would write the same results (same log name, method, noise): {dup}")
+        return out
+
+
+@dataclass
+class SweepResult:
+    """What a sweep did: unit keys computed, skipped (already done) and failed (key -> error)."""
+
+    out_dir: Path
+    computed: list[str]
+    skipped: list[str]
+    failed: dict[str, str]
+    warnings: list[str]
+
+
+# -- one unit (runs in a worker) -----------------------------------------------------------------
+_SESSIONS: dict[str, SessionData] = {}
+_ASSETS: dict[str, AssetDatabase] = {}
+
+
+def _session_for(spec: UnitSpec) -> tuple[SessionData, list[str]]:
+    if isinstance(spec.source, SessionData):
+        return spec.source, []
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        if spec.source not in _SESSIONS:
+            _SESSIONS.clear()  # keep one log in memory per worker
+            _SESSIONS[spec.source] = load_session(spec.source)
+    return _SESSIONS[spec.source], [str(w.message) for w in caught]
+
+
+def resolve_assets(assets_dir: str | None, session_config: dict) -> AssetDatabase:
+    """The asset database for a unit (see :class:`SweepConfig`); cached per process."""
+    where = assets_dir or session_config.get("assets_dir")
+    if where and Path(where, "index.json").is_file():
+        key = str(Path(where).resolve())
+        if key not in _ASSETS:
+            _ASSETS[key] = AssetDatabase.load(where)
+        return _ASSETS[key]
+    if assets_dir:
+        raise EvaluationError(f"no asset database at {assets_dir} (expected {Path(assets_dir, 'index.json')})")
+    seed = int(session_config.get("asset_seed", 0))
+    key = f"procedural:{seed}"
+    if key not in _ASSETS:
+        from teleop_sim.world.asset_library import build_asset_database
+        _ASSETS[key] = build_asset_database(seed=seed)
+    return _ASSETS[key]
+
+
+def _write_json(path: Path, obj) -> None:
+    tmp = path.with_name(path.name + f".tmp-{uuid.uuid4().hex}")
+    tmp.write_text(json.dumps(obj, indent=1, sort_keys=True, default=_json_default))
+    os.replace(tmp, path)
+
+
+def _json_default(o):
+    if isinstance(o, (np.integer,)):
+        return int(o)
+    if isinstance(o, (np.floating,)):
+        return None if not math.isfinite(o) else float(o)
+    if isinstance(o, np.ndarray):
+        return o.tolist()
+    if isinstance(o, Path):
+        return str(o)
+    raise TypeError(f"not JSON serialisable: {type(o).__name__}")
+
+
+def _clean(d: dict) -> dict:
+    return {k: (None if isinstance(v, float) and not math.isfinite(v) else v) for k, v in d.items()}
+
+
+def run_unit(spec: UnitSpec) -> dict:
+    """Evaluate one unit and write it atomically; skip it when already done.
+
+    Returns:
+        ``{"key", "status": "computed" | "skipped" | "failed", "error", "warnings"}``.
+    """
+    final = spec.unit_dir()
+    if (final / "session.json").is_file():
+        return {"key": spec.key, "status": "skipped", "error": None, "warnings": []}
+    try:
+        session, warns = _session_for(spec)
+        assets = resolve_assets(spec.assets_dir, session.config)
+        factory = spec.method_factory or default_method_factory
+        generator = factory(spec.method, assets=assets, checkpoint_dir=spec.checkpoint_dir,
+                            category=session.room_type)
+        ev = spec.eval
+        if spec.foxglove and not ev.keep_trace:
+            ev = EvalConfig(**{**asdict(ev), "keep_trace": True})
+        result: UnitResult = evaluate_session(session, generator, spec.method, assets, spec.noise, ev)
+    except EvaluationError as e:
+        return {"key": spec.key, "status": "failed", "error": str(e), "warnings": []}
+    tmp = final.parent / f".tmp-{spec.key}-{uuid.uuid4().hex[:8]}"
+    tmp.mkdir(parents=True)
+    result.updates.to_parquet(tmp / "updates.parquet", index=False)
+    result.objects.to_parquet(tmp / "objects.parquet", index=False)
+    info = {"format": RESULTS_FORMAT, "version": RESULTS_VERSION, "key": spec.key,
+            "source": session.source or spec.session_id, "session_config": session.config,
+            "streams": {k: {**v, "latencies_ns": list(v.get("latencies_ns", []))} for k, v in session.streams.items()},
+            "noise": asdict(spec.noise), "eval": asdict(spec.eval), "summary": _clean(result.summary)}
+    _write_json(tmp / "session.json", info)
+    if spec.foxglove:
+        from teleop_sim.evaluate.foxglove import export_session
+        fox = Path(spec.out_dir) / "foxglove"
+        fox.mkdir(parents=True, exist_ok=True)
+        export_session(fox / f"{spec.session_id}__{spec.method}.mcap", session, {spec.method: result.trace},
+                       assets, meshes=spec.foxglove_meshes)
+    try:
+        os.rename(tmp, final)
+    except OSError:  # another worker finished the same unit first
+        shutil.rmtree(tmp, ignore_errors=True)
+    return {"key": spec.key, "status": "computed", "error": None, "warnings": warns}
+
+
+# -- the sweep -----------------------------------------------------------------------------------
+def run_sweep(config: SweepConfig, client=None, progress: Callable[[dict], None] | None = None) -> SweepResult:
+    """Run every unit of ``config`` not already in ``config.out_dir``; then rebuild the summaries.
+
+    Args:
+        config: the sweep.
+        client: a ready ``dask.distributed.Client`` (else one is made from ``config.scheduler``).
+        progress: called with each unit's status dict as it completes.
+    """
+    out = Path(config.out_dir)
+    (out / "units").mkdir(parents=True, exist_ok=True)
+    for stale in (out / "units").glob(".tmp-*"):  # left by an interrupted run
+        shutil.rmtree(stale, ignore_errors=True)
+    units = config.units()
+    todo = [u for u in units if not (u.unit_dir() / "session.json").is_file()]
+    todo_keys = {u.key for u in todo}
+    statuses = [{"key": u.key, "status": "skipped", "error": None, "warnings": []}
+                for u in units if u.key not in todo_keys]
+    def done(st):
+        statuses.append(st)
+        if progress:
+            progress(st)
+
+    if todo:
+        if client is not None or config.scheduler:
+            _run_dask(todo, client, config.scheduler, done)
+        elif config.workers == 0 or len(todo) == 1:
+            for u in todo:
+                done(run_unit(u))
+        else:
+            n = min(config.workers or os.cpu_count() or 1, len(todo))
+            with cf.ProcessPoolExecutor(max_workers=n) as pool:
+                futures = [pool.submit(run_unit, u) for u in todo]
+                for f in cf.as_completed(futures):
+                    done(f.result())
+    seen, warns = set(), []
+    for st in statuses:
+        for w in st["warnings"]:
+            if w not in seen:
+                seen.add(w)
+                warns.append(w)
+                warnings.warn(w, stacklevel=2)
+    failed = {s["key"]: s["error"] for s in statuses if s["status"] == "failed"}
+    collect_results(out, failed=failed, warnings_seen=warns)
+    return SweepResult(out, [s["key"] for s in statuses if s["status"] == "computed"],
+                       [s["key"] for s in statuses if s["status"] == "skipped"], failed, warns)
+
+
+def _run_dask(todo, client, scheduler, done):
+    from dask.distributed import Client, as_completed
+    own = client is None
+    client = client or Client(scheduler)
+    try:
+        futures = [client.submit(run_unit, u, pure=False) for u in todo]
+        for f in as_completed(futures):
+            done(f.result())
+    finally:
+        if own:
+            client.close()
+
+
+# -- collecting ----------------------------------------------------------------------------------
+def load_units(out_dir: str | os.PathLike) -> list[dict]:
+    """The ``session.json`` of every finished unit (sorted by key)."""
+    units = []
+    for p in sorted(Path(out_dir, "units").glob("*/session.json")):
+        d = json.loads(p.read_text())
+        if d.get("format") != RESULTS_FORMAT:
+            raise EvaluationError(f"{p}: expected format {RESULTS_FORMAT!r}, got {d.get('format')!r}")
+        if d.get("version") != RESULTS_VERSION:
+            raise EvaluationError(f"{p}: results version {d.get('version')} is not supported "
+                                  f"(this build reads version {RESULTS_VERSION})")
+        d["dir"] = str(p.parent)
+        units.append(d)
+    return units
+
+
+def read_results(out_dir: str | os.PathLike) -> dict[str, pd.DataFrame]:
+    """``sessions``, ``updates`` and ``objects`` tables of all finished units of a results dir."""
+    units = load_units(out_dir)
+    if not units:
+        raise EvaluationError(f"no finished evaluation units under {Path(out_dir) / 'units'}")
+    sessions = pd.DataFrame([u["summary"] for u in units])
+    updates = pd.concat([pd.read_parquet(Path(u["dir"]) / "updates.parquet") for u in units], ignore_index=True)
+    objects = pd.concat([pd.read_parquet(Path(u["dir"]) / "objects.parquet") for u in units], ignore_index=True)
+    return {"sessions": sessions, "updates": updates, "objects": objects}
+
+
+AGG_COLUMNS = ("compute_s_mean", "compute_s_median", "compute_s_p95", "compute_hz", "update_rate_hz",
+               "latency_ms_p50", "latency_ms_p95", "e_pos_cm", "e_size_cm", "e_ang_deg", "cd", "fscore",
+               "retrieval_acc", "n_missing", "bytes_per_update")
+
+
+def collect_results(out_dir: str | os.PathLike, failed: dict | None = None,
+                    warnings_seen: Sequence[str] = ()) -> dict:
+    """Rebuild ``updates/objects/sessions.parquet`` and ``summary.json`` from the unit dirs."""
+    out = Path(out_dir)
+    try:
+        tables = read_results(out)
+    except EvaluationError:
+        tables = None
+    groups = []
+    if tables is not None:
+        for name, df in tables.items():
+            tmp = out / f".{name}.parquet.tmp-{uuid.uuid4().hex[:8]}"
+            df.to_parquet(tmp, index=False)
+            os.replace(tmp, out / f"{name}.parquet")
+        s = tables["sessions"]
+        keys = ["method", "noise", "pacing", "room_type"]
+        for k, g in s.groupby(keys, dropna=False):
+            row = dict(zip(keys, k))
+            row["sessions"] = int(len(g))
+            for c in AGG_COLUMNS:
+                if c in g:
+                    v = pd.to_numeric(g[c], errors="coerce").mean()
+                    row[c] = None if not np.isfinite(v) else float(v)
+            groups.append(row)
+    prev = {}
+    if (out / "summary.json").is_file():
+        try:
+            prev = json.loads((out / "summary.json").read_text())
+        except ValueError:
+            prev = {}
+    summary = {"format": RESULTS_FORMAT, "version": RESULTS_VERSION,
+               "units": 0 if tables is None else int(len(tables["sessions"])),
+               "groups": groups, "failed": {**prev.get("failed", {}), **(failed or {})},
+               "warnings": list(dict.fromkeys([*prev.get("warnings", []), *warnings_seen])),
+               "machine": machine_info(), "git_commit": git_commit()}
+    for k in list(summary["failed"]):
+        if (out / "units" / k / "session.json").is_file():
+            del summary["failed"][k]
+    _write_json(out / "summary.json", summary)
+    return summary
