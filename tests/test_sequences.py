@@ -360,3 +360,33 @@ def test_local_indices_reject_out_of_order_relations():
     dup = [IncrementalUpdate("x", 0, [_obj(0, 0, 0)], []), IncrementalUpdate("x", 1, [_obj(0, 3, 0)], [])]
     with pytest.raises(ValueError, match="step 1: object id 0 was already inserted"):
         local_indices(dup)
+
+
+# -- fake scenes ---------------------------------------------------------------------------------
+
+def test_fake_scene_is_seeded_and_boxes_do_not_overlap():
+    a, b = fake_scene(3, 40, feature_dim=8), fake_scene(3, 40, feature_dim=8)
+    assert a.to_dict() == b.to_dict()
+    assert fake_scene(4, 40).to_dict() != a.to_dict()
+    assert [o.id for o in a.objects] == list(range(40))
+    d = footprint_distances([o.box for o in a.objects], [o.box for o in a.objects])
+    off = d[~np.eye(40, dtype=bool)]
+    assert off.min() >= 0.05 - 1e-9  # the default gap
+    for o in a.objects:
+        assert o.box.bottom == pytest.approx(0.0) and o.shape_feature.shape == (8,)
+        fp = o.box.footprint()
+        assert np.all(fp >= a.floor[:2] - 1e-9) and np.all(fp <= a.floor[2:] + 1e-9)
+    pairs = [(r.subject, r.object) for r in a.relations]
+    assert len(pairs) == len({frozenset(p) for p in pairs}) == 60  # 1.5 per object, no duplicates
+    assert fake_scene(0, 3, feature_dim=0).objects[0].shape_feature is None
+
+
+def test_fake_scenes_sizes_and_errors():
+    scenes = fake_scenes(5, seed=2, n_objects=(2, 4))
+    assert [s.scene_id for s in scenes] == [f"fake-2-{i}" for i in range(5)]
+    assert all(2 <= len(s) <= 4 for s in scenes)
+    assert [s.to_dict() for s in scenes] == [s.to_dict() for s in fake_scenes(5, seed=2, n_objects=(2, 4))]
+    with pytest.raises(ValueError, match="n_objects must be an integer >= 0, got -1"):
+        fake_scene(0, -1)
+    with pytest.raises(ValueError, match="n_objects range must be \\(low, high\\).*got \\(5, 2\\)"):
+        fake_scenes(2, 0, n_objects=(5, 2))
