@@ -66,7 +66,7 @@ class CategorySpec:
 #: Category registry; floors and counts from REAL_STATS.md (3D-FRONT test rooms) within
 #: SG-FRONT's ranges (bedrooms 3-13 objects up to 6 x 6 m; living/dining 3-21 up to 12 x 12 m).
 CATEGORY_SPECS: dict[str, CategorySpec] = {
-    "bedroom": CategorySpec(layout_bedroom, (3.6, 3.6), 0.14, (2.8, 2.8), (5.9, 6.0), 3, 13, 162),
+    "bedroom": CategorySpec(layout_bedroom, (3.6, 3.6), 0.16, (2.8, 2.8), (5.9, 6.0), 3, 13, 162),
     "livingroom": CategorySpec(layout_livingroom, (4.9, 5.6), 0.28, (3.4, 3.4), (11.8, 10.9), 3, 21, 83),
     "diningroom": CategorySpec(layout_diningroom, (3.7, 3.6), 0.2, (2.8, 2.8), (7.1, 6.0), 3, 21, 69),
 }
@@ -81,7 +81,7 @@ class RoomConfig:
     max_object_tries: int = 40  # proposals per object before it is dropped
     max_room_tries: int = 30  # redraws of a room whose required objects do not fit
     size_mode: str = "class_distribution"  # or "asset_extents" (see layouts.common)
-    free_yaw_prob: float = 0.5  # chance that a free-standing lamp/armchair gets an off-grid yaw
+    free_yaw_prob: float = 0.25  # chance that a free-standing lamp/armchair gets an off-grid yaw
     relations: RelationConfig = field(default_factory=RelationConfig)
 
     def __post_init__(self):

@@ -16,7 +16,7 @@ import numpy as np
 from teleop_sim.world.layouts.common import Placer, RestartRoom
 from teleop_sim.world.layouts.furniture import desk_with_chair, side_pair, table_with_seat
 
-BED_CLASSES = {"double_bed": 0.82, "single_bed": 0.12, "kids_bed": 0.06}
+BED_CLASSES = {"double_bed": 0.88, "single_bed": 0.07, "kids_bed": 0.05}
 
 
 def place_bed(p: Placer, ns_count: int) -> tuple[int, list[int]]:
@@ -81,10 +81,13 @@ def layout_bedroom(p: Placer) -> None:
         walls = [k for k in range(4) if np.dot(p.wall(k)[1], bed_wall_normal) < -0.5]
         p.place_on_wall("tv_stand", "tv_stand", walls=walls or (0, 1, 2, 3))
 
-    if rng.random() < 0.10:
-        desk_with_chair(p, "desk", "chair", "desk_chair", chair_prob=0.9)
     if rng.random() < 0.12:
-        table_with_seat(p, "dressing_table", "dressing_table", "dressing_chair", "stool", seat_prob=0.7)
+        desk_with_chair(p, "desk", "chair", "desk_chair", chair_prob=0.9)
+    if rng.random() < 0.15:
+        table = p.choose_class({"dressing_table": 1.0, "console_table": 0.3, "corner_side_table": 0.1})
+        seat = p.choose_class({"dressing_chair": 1.0, "stool": 1.0})
+        if table:
+            table_with_seat(p, table, "dressing_table", seat or "stool", "stool", seat_prob=0.7 if seat else 0.0)
     if rng.random() < 0.15 and p.available(["cabinet"]):
         p.place_on_wall("cabinet", "cabinet")
     if rng.random() < 0.04 and p.available(["bookshelf"]):
@@ -93,7 +96,7 @@ def layout_bedroom(p: Placer) -> None:
         p.place_on_wall("shelf", "shelf")
     if rng.random() < 0.07 and p.available(["armchair"]):
         p.place_anywhere("armchair", "armchair", free_yaw=True)
-    if rng.random() < 0.06:
+    if rng.random() < 0.13:
         cls = p.choose_class({"corner_side_table": 1.0, "round_end_table": 1.0})
         if cls:
             p.place_anywhere(cls, "side_table")

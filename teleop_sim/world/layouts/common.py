@@ -54,7 +54,7 @@ class SizePrior:
 #: ``lamp``). Medians follow REAL_STATS.md per coarse class where one role dominates the class.
 SIZE_PRIORS: dict[str, SizePrior] = {
     "double_bed": SizePrior((2.27, 2.02, 1.06), (0.06, 0.10, 0.2)),
-    "single_bed": SizePrior((2.10, 1.25, 0.95), (0.05, 0.10, 0.2)),
+    "single_bed": SizePrior((2.10, 1.40, 0.95), (0.05, 0.10, 0.2)),
     "kids_bed": SizePrior((1.95, 1.05, 1.00), (0.05, 0.10, 0.2)),
     "nightstand": SizePrior((0.43, 0.53, 0.55), (0.15, 0.15, 0.15)),
     "table_lamp": SizePrior((0.33, 0.33, 0.55), (0.2, 0.2, 0.25)),
@@ -74,7 +74,7 @@ SIZE_PRIORS: dict[str, SizePrior] = {
     "shelf": SizePrior((0.36, 0.57, 1.43), (0.15, 0.3, 0.4)),
     "sofa": SizePrior((0.94, 2.28, 0.84), (0.15, 0.15, 0.08)),
     "coffee_table": SizePrior((0.65, 1.20, 0.42), (0.2, 0.2, 0.12)),
-    "dining_table": SizePrior((0.90, 1.60, 0.75), (0.12, 0.2, 0.04)),
+    "dining_table": SizePrior((0.90, 1.60, 0.75), (0.12, 0.15, 0.04)),
     "side_table": SizePrior((0.50, 0.50, 0.55), (0.15, 0.15, 0.12)),
     "console_table": SizePrior((0.40, 1.20, 0.80), (0.15, 0.2, 0.08)),
     "dressing_table": SizePrior((0.45, 1.00, 0.76), (0.15, 0.2, 0.06)),

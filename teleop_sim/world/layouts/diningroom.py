@@ -26,10 +26,10 @@ def layout_diningroom(p: Placer) -> None:
         if cls:
             p.place_on_wall(cls, cls)
     if rng.random() < 0.2:
-        cls = p.choose_class({"console_table": 1.0})
+        cls = p.choose_class({"console_table": 1.0, "coffee_table": 0.2})
         if cls:
             p.place_on_wall(cls, "console_table")
-    if rng.random() < 0.12:
+    if rng.random() < 0.3:
         cls = p.choose_class({"corner_side_table": 1.0, "round_end_table": 1.0})
         if cls:
             p.place_anywhere(cls, "side_table")

@@ -77,7 +77,7 @@ def chair_slots(t_size: np.ndarray, c_size: np.ndarray, n_chairs: int, rng: np.r
         list of (dx, dy, yaw_offset) in the table frame.
     """
     gap = float(rng.uniform(0.04, 0.12))
-    per_side = max(1, min(3, int((t_size[1] - 0.05) // max(c_size[1] + 0.08, 0.5))))
+    per_side = max(1, min(3, int((t_size[1] - 0.05) // max(c_size[1] + 0.12, 0.6))))
     slots_side = []
     for side, yaw_off in ((1.0, math.pi), (-1.0, 0.0)):
         dx = side * (t_size[0] / 2 + gap + c_size[0] / 2)
@@ -109,11 +109,11 @@ def dining_set(p: Placer, centre_xy: np.ndarray | None = None, spread: float = 0
     t_size, t_asset = p.sized_asset(table_cls, "dining_table")
     chair_cls = p.choose_class({"dining_chair": 0.85, "chair": 0.1, "chinese_chair": 0.05})
     c = p.sized_asset(chair_cls, "dining_chair") if chair_cls else None
-    per_side = max(1, min(3, int((t_size[1] - 0.05) // max((c[0][1] + 0.08) if c else 0.5, 0.5))))
+    per_side = max(1, min(3, int((t_size[1] - 0.05) // max((c[0][1] + 0.12) if c else 0.6, 0.6))))
     wanted = 0
     if c is not None:
         full_sides = 2 * per_side
-        wanted = int(rng.choice([full_sides, full_sides + 2, max(2, full_sides - 1)], p=[0.6, 0.25, 0.15]))
+        wanted = int(rng.choice([full_sides, full_sides + 2, max(2, full_sides - 1)], p=[0.65, 0.2, 0.15]))
         if per_side == 1:
             wanted = int(rng.choice([2, 4], p=[0.35, 0.65]))
         wanted = min(wanted, 8, p.room_left() - 1)

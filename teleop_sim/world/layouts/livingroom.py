@@ -99,7 +99,7 @@ def layout_livingroom(p: Placer) -> None:
     """Fill ``p`` with a living room (see the module docstring)."""
     rng = p.rng
     sofa = lounge(p)
-    armchairs(p, sofa, int(rng.choice([0, 1, 2], p=[0.55, 0.25, 0.2])))
+    armchairs(p, sofa, int(rng.choice([0, 1, 2], p=[0.45, 0.3, 0.25])))
     if rng.random() < 0.55:
         cls = p.choose_class({"corner_side_table": 1.0, "round_end_table": 1.0})
         if cls:
@@ -112,7 +112,7 @@ def layout_livingroom(p: Placer) -> None:
         cls = p.choose_class({"pendant_lamp": 1.0, "ceiling_lamp": 2.0})
         if cls:
             p.place_anywhere(cls, cls, z_top=p.ceiling, free_yaw=True)
-    if rng.random() < 0.6 and p.room_left() > 2:
+    if rng.random() < 0.7 and p.room_left() > 2:
         dining_set(p, spread=1.0, pendant_prob=0.6)
     if rng.random() < 0.1 and p.available(["sofa"]):
         p.place_on_wall("sofa", "sofa")
