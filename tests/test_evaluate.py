@@ -289,3 +289,51 @@ def test_foxglove_export_full_scene_each_message(tmp_path):
     assert set(schemas) == {"foxglove.SceneUpdate", "foxglove.FrameTransform"}
     assert counts["/generated/passthrough"] == [2, 4, 5]  # the full current scene each time
     assert not list(tmp_path.glob("*.tmp-*"))
+
+
+def _write_log(path, n_pad=0):
+    from teleop_sim.log import SessionWriter, encode_scene, encode_update, topics
+    ses = _session()
+    md = {"format": topics.FORMAT_NAME, "format_version": str(topics.FORMAT_VERSION), "scene_id": "room-0",
+          "room_type": "diningroom", "source": "test", "seed": "1", "link": json.dumps({"model": "ideal"}),
+          "noise": "{}", "robot": "{}", "streams": "[]", "versions": "{}"}
+    with SessionWriter(path, chunk_size=600) as w:  # tiny chunks: one or two messages each
+        w.write_metadata(md)
+        w.write(topics.GROUND_TRUTH, encode_scene(ses.ground_truth), 0, 0)
+        for a in ses.arrivals:
+            w.write(topics.UPDATES, encode_update(a.update, a.sequence, a.send_time_ns),
+                    log_time_ns=a.arrival_time_ns, publish_time_ns=a.send_time_ns, sequence=a.sequence)
+    return ses
+
+
+def test_log_round_trip_and_truncated_log_yields_complete_part(tmp_path, assets_dir):
+    from teleop_sim.evaluate import RecoveredLogWarning, load_session
+    path = tmp_path / "full.mcap"
+    _write_log(path)
+    full = load_session(path)
+    assert [a.sequence for a in full.arrivals] == [0, 1, 2] and full.problems == 0
+    data = path.read_bytes()
+    cut = tmp_path / "cut.mcap"
+    part = full
+    for n in range(len(data) - 1, 0, -60):  # cut from the end until an update is lost
+        cut.write_bytes(data[:n])
+        try:
+            with pytest.warns(RecoveredLogWarning, match=r"recovered \d+ updates .* last complete chunk"):
+                part = load_session(cut)
+        except EvaluationError:
+            continue
+        if len(part.arrivals) < 3:
+            break
+    assert 1 <= len(part.arrivals) < 3
+    assert [a.sequence for a in part.arrivals] == list(range(len(part.arrivals)))
+    with pytest.warns(RecoveredLogWarning, match="recovered"):
+        res = run_sweep(SweepConfig([str(cut)], ["passthrough"], tmp_path / "res", workers=0,
+                                    eval=EvalConfig(n_points=30), method_factory=factory, assets_dir=assets_dir))
+    s = read_results(tmp_path / "res")["sessions"].iloc[0]
+    assert res.warnings and s["n_updates"] == len(part.arrivals) and s["n_missing"] > 0
+    cut.write_bytes(data[:40])
+    with pytest.raises(EvaluationError, match="nothing usable in log"):
+        load_session(cut)
+    (tmp_path / "junk.mcap").write_bytes(b"not an mcap file at all")
+    with pytest.raises(EvaluationError, match="nothing usable in log .*junk.mcap"):
+        load_session(tmp_path / "junk.mcap")

@@ -18,6 +18,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from inc3d.graph import IncrementalUpdate, Scene
 
 
@@ -59,7 +61,8 @@ class SessionData:
         config: the session config (room, seed, link, noise, versions; free-form dict).
         problems: malformed or unreadable records skipped while reading.
         sent: number of updates the robot sent (>= len(arrivals); the rest were lost), or None.
-        streams: stream-comparison statistics, name -> dict (see :func:`stream_summary`).
+        streams: stream-comparison statistics, name -> dict (``bytes_per_msg``, ``wire_bytes_per_msg``,
+            ``rate_hz``, ``frames``, ``lost``, ``offered_kbps``, ``latencies_ns``).
         source: path of the log, or None.
     """
 
@@ -114,19 +117,26 @@ def load_session(path: str | Path) -> SessionData:
     except ImportError as e:  # the log layer is another module of this package
         raise EvaluationError(f"cannot read {path}: the log reader is unavailable ({e})") from e
     try:
-        reader = LogReader(path)
-        config = dict(_get(reader, "config", default={}) or {})
-        gt = _get(reader, "ground_truth")
-        arrivals = [Arrival(r.update, int(r.send_time_ns), int(r.arrival_time_ns), int(_get(r, "sequence", default=0)),
-                            int(_get(r, "wire_bytes", "bytes", default=0) or 0))
-                    for r in reader.iter_updates()]
-        problems = int(_get(reader, "problems", default=0) or 0)
-        streams = _read_streams(reader)
-        sent = _get(reader, "sent_updates", "sent", default=None)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")  # the reader's own recovery warning: we say it below
+            reader = LogReader(path)
+            config = dict(_get(reader, "config", default={}) or {})
+            try:
+                gt = reader.ground_truth
+            except Exception as e:  # noqa: BLE001
+                raise EvaluationError(f"nothing usable in log {path}: no ground truth could be read ({e})") from e
+            received = list(reader.iter_updates())
+            stats = list(reader.link_stats()) if hasattr(reader, "link_stats") else []
+            streams = _read_streams(reader)
     except EvaluationError:
         raise
     except Exception as e:  # noqa: BLE001 - any reader failure means the log is unusable
         raise EvaluationError(f"nothing usable in log {path}: {type(e).__name__}: {e}") from e
+    wire = {int(d["sequence"]): int(d.get("wire_bytes", 0)) for d in stats if "sequence" in d}
+    arrivals = [Arrival(r.update, int(r.send_time_ns), int(r.arrival_time_ns), int(r.sequence),
+                        wire.get(int(r.sequence), 0)) for r in received]
+    sent = len(stats) if stats else None
+    problems = int(_get(reader, "problems", default=0) or 0)
     if gt is None or len(getattr(gt, "objects", [])) == 0:
         raise EvaluationError(f"nothing usable in log {path}: no ground truth could be read "
                               f"({len(arrivals)} updates, {problems} unreadable records)")
@@ -144,40 +154,19 @@ def load_session(path: str | Path) -> SessionData:
 
 
 def _read_streams(reader) -> dict[str, dict]:
-    """Stream-comparison statistics from the reader, when the log carries them."""
-    raw = _get(reader, "streams", "stream_stats", default=None)
-    if callable(raw):
-        raw = raw()
-    return stream_summary(raw) if raw else {}
-
-
-def stream_summary(raw) -> dict[str, dict]:
-    """Normalise stream statistics to ``name -> {bytes_per_msg, rate_hz, latencies_ns}``.
-
-    Accepts ``name -> dict`` with keys among ``bytes``/``bytes_per_msg``/``bytes_per_frame``,
-    ``rate_hz``/``fps`` and ``latencies_ns``/``delays_ns`` (a list), or a list of per-message
-    dicts with ``stream``, ``bytes``, ``send_time_ns`` and ``arrival_time_ns``.
-    """
-    out: dict[str, dict] = {}
-    if isinstance(raw, dict):
-        for name, d in raw.items():
-            d = dict(d) if isinstance(d, dict) else vars(d)
-            lat = d.get("latencies_ns", d.get("delays_ns", []))
-            out[str(name)] = {"bytes_per_msg": float(d.get("bytes_per_msg", d.get("bytes_per_frame", d.get("bytes", 0)))),
-                              "rate_hz": float(d.get("rate_hz", d.get("fps", 0.0))),
-                              "latencies_ns": [int(x) for x in lat if x is not None],
-                              "lost": int(d.get("lost", 0))}
-    else:
-        for m in raw:
-            m = dict(m) if isinstance(m, dict) else vars(m)
-            s = out.setdefault(str(m["stream"]), {"bytes_per_msg": 0.0, "rate_hz": 0.0, "latencies_ns": [],
-                                                  "lost": 0, "_n": 0, "_b": 0})
-            s["_n"] += 1
-            s["_b"] += int(m.get("bytes", 0))
-            if m.get("arrival_time_ns") is None:
-                s["lost"] += 1
-            else:
-                s["latencies_ns"].append(int(m["arrival_time_ns"]) - int(m["send_time_ns"]))
-        for s in out.values():
-            s["bytes_per_msg"] = s.pop("_b") / max(s.pop("_n"), 1)
+    """Stream-comparison statistics (``LogReader.stream_frames``), name -> summary dict."""
+    if not hasattr(reader, "stream_frames"):
+        return {}
+    out = {}
+    for name, a in reader.stream_frames().items():
+        lost = np.asarray(a["lost"], dtype=bool) | (np.asarray(a["arrival_time_ns"]) < 0)
+        lat = (np.asarray(a["arrival_time_ns"]) - np.asarray(a["send_time_ns"]))[~lost]
+        n = len(lost)
+        send = np.asarray(a["send_time_ns"])
+        span = (send.max() - send.min()) / 1e9 if n > 1 else 0.0
+        out[str(name)] = {"bytes_per_msg": float(np.mean(a["frame_bytes"])) if n else 0.0,
+                          "wire_bytes_per_msg": float(np.mean(a["wire_bytes"])) if n else 0.0,
+                          "rate_hz": float(a.get("rate_hz", 0.0)), "frames": int(n), "lost": int(lost.sum()),
+                          "offered_kbps": float(np.sum(a["wire_bytes"]) * 8 / 1e3 / span) if span > 0 else 0.0,
+                          "latencies_ns": [int(x) for x in lat]}
     return out

@@ -42,7 +42,7 @@ from inc3d.assets import AssetDatabase
 from inc3d.noise import NoiseConfig
 from teleop_sim.evaluate.playback import EvalConfig, UnitResult, evaluate_session
 from teleop_sim.evaluate.provenance import git_commit, machine_info
-from teleop_sim.evaluate.session import EvaluationError, SessionData, load_session
+from teleop_sim.evaluate.session import EvaluationError, RecoveredLogWarning, SessionData, load_session
 
 RESULTS_FORMAT = "teleop-inc3d-results"
 RESULTS_VERSION = 1
@@ -302,7 +302,7 @@ def run_sweep(config: SweepConfig, client=None, progress: Callable[[dict], None]
             if w not in seen:
                 seen.add(w)
                 warns.append(w)
-                warnings.warn(w, stacklevel=2)
+                warnings.warn(RecoveredLogWarning(w), stacklevel=2)
     failed = {s["key"]: s["error"] for s in statuses if s["status"] == "failed"}
     collect_results(out, failed=failed, warnings_seen=warns)
     return SweepResult(out, [s["key"] for s in statuses if s["status"] == "computed"],
