@@ -150,10 +150,13 @@ def build_local_graph(parts: Sequence[GraphPart], cls_predicate: int, use_cls: b
         new_part.extend([k] * len(p.new_ids))
         linked: list[int] = []
         for rel in p.relations:
+            a, b = local.get(rel.subject), local.get(rel.object)
+            if a is None and b is None:
+                continue  # both ends old (or unknown): nothing new to compute
             ends = []
-            for node in (rel.subject, rel.object):
-                if node in local:
-                    ends.append(local[node])
+            for node, row in ((rel.subject, a), (rel.object, b)):
+                if row is not None:
+                    ends.append(row)
                 elif node in p.cache:
                     key = (k, node)
                     if key not in old_rows:
@@ -164,8 +167,8 @@ def build_local_graph(parts: Sequence[GraphPart], cls_predicate: int, use_cls: b
                     ends.append(old_rows[key])
                 else:
                     ends.append(None)
-            if ends[0] is None or ends[1] is None or (ends[0] >= n and ends[1] >= n):
-                continue
+            if ends[0] is None or ends[1] is None:
+                continue  # an end that was never received
             subj.append(ends[0])
             obj.append(ends[1])
             pred.append(rel.predicate)

@@ -113,6 +113,38 @@ def to_steps(noisy: Sequence[IncrementalUpdate], truth: Sequence[IncrementalUpda
     return out
 
 
+def forward_step(net: SceneGraphNet, steps: Sequence[StepBatch], caches: Sequence[dict],
+                 cls_states: Sequence[torch.Tensor] | None) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+    """Encode and decode one step of several scenes at once (one disjoint local graph).
+
+    Args:
+        net: the network.
+        steps: one :class:`StepBatch` per scene.
+        caches: per scene, id -> (L+1, H) cached states of its old nodes (updated in place with
+            the *detached* states of the new nodes).
+        cls_states: per scene, its (H,) CLS state (ignored without CLS).
+
+    Returns:
+        predicted boxes (n, 7), predicted features (n, D), and the new CLS states (c, H), which
+        the caller detaches before the next step.
+    """
+    graph = build_local_graph([GraphPart(s.ids, s.relations, c) for s, c in zip(steps, caches)],
+                              net.encoder.cls_predicate, net.uses_cls)
+    classes = torch.cat([s.classes for s in steps])
+    boxes_in = torch.cat([s.boxes_in for s in steps])
+    feats_in = torch.cat([s.feats_in for s in steps])
+    cls_in = torch.stack(list(cls_states)) if net.uses_cls else None
+    states, eg, cls_out = net.encode(graph, classes, boxes_in, feats_in, cls_in)
+    p_boxes, p_feats = net.decode(states[:, -1], eg, classes, boxes_in, feats_in)
+    detached = states.detach()
+    row = 0
+    for s, cache in zip(steps, caches):
+        for node in s.ids:
+            cache[node] = detached[row]
+            row += 1
+    return p_boxes, p_feats, cls_out
+
+
 def run_batch(net: SceneGraphNet, seqs: Sequence[Sequence[StepBatch]], weights: LossWeights,
               collect_errors: bool = False) -> tuple[torch.Tensor, int, dict]:
     """Run B step sequences in parallel; return (node-weighted mean loss, #nodes, error sums).
@@ -131,17 +163,11 @@ def run_batch(net: SceneGraphNet, seqs: Sequence[Sequence[StepBatch]], weights: 
         if not active:
             continue
         steps = [seqs[i][k] for i in active]
-        graph = build_local_graph([GraphPart(s.ids, s.relations, caches[i]) for i, s in zip(active, steps)],
-                                  net.encoder.cls_predicate, net.uses_cls)
-        classes = torch.cat([s.classes for s in steps])
-        boxes_in = torch.cat([s.boxes_in for s in steps])
-        feats_in = torch.cat([s.feats_in for s in steps])
-        cls_in = torch.stack([cls_states[i] for i in active]) if net.uses_cls else None
-        states, eg, cls_out = net.encode(graph, classes, boxes_in, feats_in, cls_in)
-        p_boxes, p_feats = net.decode(states[:, -1], eg, classes, boxes_in, feats_in)
+        p_boxes, p_feats, cls_out = forward_step(net, steps, [caches[i] for i in active],
+                                                 [cls_states[i] for i in active])
         gt_boxes = torch.cat([s.boxes_gt for s in steps])
         loss, parts = total_loss(p_boxes, p_feats, gt_boxes, torch.cat([s.feats_gt for s in steps]), weights)
-        n = classes.shape[0]
+        n = gt_boxes.shape[0]
         total = loss * n if total is None else total + loss * n
         nodes += n
         sums["layout"] += parts["layout"] * n
@@ -149,13 +175,8 @@ def run_batch(net: SceneGraphNet, seqs: Sequence[Sequence[StepBatch]], weights: 
         if collect_errors:
             for key, v in box_errors(p_boxes.detach(), gt_boxes).items():
                 sums[key] += float(v.sum())
-        detached = states.detach()
-        row = 0
-        for j, (i, s) in enumerate(zip(active, steps)):
-            for node in s.ids:
-                caches[i][node] = detached[row]
-                row += 1
-            if net.uses_cls:
+        if net.uses_cls:
+            for j, i in enumerate(active):
                 cls_states[i] = cls_out[j].detach()
     if total is None:
         return torch.zeros(()), 0, sums
