@@ -1,0 +1,132 @@
+"""Bottleneck servers: the FIFO part of a link that turns enqueue times into departure times.
+
+A server works on a *service clock*: :meth:`Server.start` maps an enqueue time to the earliest
+clock value at which a burst enqueued then can start, :meth:`Server.cost` maps wire bytes to clock
+units, and :meth:`Server.depart_ns` maps the clock value at which a burst's last byte is served to
+its departure time. With these, a work-conserving FIFO shared by the messages of one stream is
+the Lindley recursion ``P_i = max(P_{i-1}, a_i) + w_i`` (``a`` = start clocks, ``w`` = costs),
+which :func:`lindley` evaluates without a Python loop:
+``P_i = W_i + max_{k <= i} (a_k - W_{k-1})`` with ``W`` the running sum of ``w``.
+
+Servers:
+
+- :class:`InstantServer`: infinite capacity; departure = enqueue time.
+- :class:`RateServer`: a constant rate (netem ``rate``); clock = float nanoseconds.
+- :class:`TraceServer`: a mahimahi delivery trace; clock = integer bytes of delivery capacity.
+  Opportunity ``j`` (global index over the repeating trace) serves bytes
+  ``[1504 j, 1504 (j + 1))``. This is exactly mahimahi's ``LinkQueue::rationalize``: each
+  opportunity grants 1504 bytes; a packet is served byte-wise from the head of the queue; the
+  surplus of an opportunity passes to the next queued packet, and is wasted when the queue is
+  empty; a packet enqueued at time t can only use opportunities strictly after t. A burst of
+  wire bytes W enqueued on an empty queue therefore leaves at the ``ceil(W / 1504)``-th
+  opportunity after its enqueue time; on a busy queue it continues from the byte where the
+  previous burst ended.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from teleop_sim.link.traces import OPPORTUNITY_BYTES, Trace
+
+
+def lindley(a: np.ndarray, w: np.ndarray) -> np.ndarray:
+    """Vectorised FIFO recursion ``P_i = max(P_{i-1}, a_i) + w_i`` with ``P_{-1} = -inf``.
+
+    Args:
+        a: (n,) start clocks, non-decreasing (int64 or float64).
+        w: (n,) costs >= 0, same dtype kind.
+
+    Returns:
+        (n,) clock at which each burst's last byte is served.
+    """
+    if len(a) == 0:
+        return np.asarray(a).copy()
+    cw = np.cumsum(w)
+    return cw + np.maximum.accumulate(a - (cw - w))
+
+
+class Server:
+    """Interface of a bottleneck server (see the module docstring)."""
+
+    def start(self, t_ns: np.ndarray) -> np.ndarray:
+        raise NotImplementedError
+
+    def cost(self, wire_bytes: np.ndarray) -> np.ndarray:
+        raise NotImplementedError
+
+    def depart_ns(self, clock: np.ndarray) -> np.ndarray:
+        raise NotImplementedError
+
+    def clock_to_bytes(self, clock_span: float) -> float:
+        """Bytes of capacity in a span of clock units (for byte-limited queues)."""
+        raise NotImplementedError
+
+
+class InstantServer(Server):
+    """No bottleneck: every burst departs at its enqueue time."""
+
+    def start(self, t_ns):
+        return np.asarray(t_ns, dtype=np.int64)
+
+    def cost(self, wire_bytes):
+        return np.zeros(np.shape(wire_bytes), dtype=np.int64)
+
+    def depart_ns(self, clock):
+        return np.asarray(clock, dtype=np.int64)
+
+    def clock_to_bytes(self, clock_span):
+        return 0.0
+
+
+class RateServer(Server):
+    """A constant-rate bottleneck.
+
+    Args:
+        rate_bps: bits per second (> 0).
+    """
+
+    def __init__(self, rate_bps: float):
+        if not rate_bps > 0:
+            raise ValueError(f"rate_bps must be > 0, got {rate_bps}")
+        self.rate_bps = float(rate_bps)
+        self._ns_per_byte = 8e9 / self.rate_bps
+
+    def start(self, t_ns):
+        return np.asarray(t_ns, dtype=np.float64)
+
+    def cost(self, wire_bytes):
+        return np.asarray(wire_bytes, dtype=np.float64) * self._ns_per_byte
+
+    def depart_ns(self, clock):
+        return np.ceil(np.asarray(clock, dtype=np.float64) - 1e-6).astype(np.int64)
+
+    def clock_to_bytes(self, clock_span):
+        return float(clock_span) / self._ns_per_byte
+
+
+class TraceServer(Server):
+    """A mahimahi trace-driven bottleneck.
+
+    Args:
+        trace: the parsed trace.
+        offset_ms: session time 0 corresponds to this trace time (ms, >= 0).
+    """
+
+    def __init__(self, trace: Trace, offset_ms: int = 0):
+        self.trace = trace
+        self.offset_ns = int(offset_ms) * 1_000_000
+
+    def start(self, t_ns):
+        t = np.asarray(t_ns, dtype=np.int64) + self.offset_ns
+        return self.trace.first_opportunity_after(t) * OPPORTUNITY_BYTES
+
+    def cost(self, wire_bytes):
+        return np.asarray(wire_bytes, dtype=np.int64)
+
+    def depart_ns(self, clock):
+        clock = np.asarray(clock, dtype=np.int64)
+        return self.trace.opportunity_time_ns((clock - 1) // OPPORTUNITY_BYTES) - self.offset_ns
+
+    def clock_to_bytes(self, clock_span):
+        return float(clock_span)
