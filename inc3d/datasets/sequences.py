@@ -248,7 +248,9 @@ def _cluster_objects(centres: np.ndarray, config: SequenceConfig) -> np.ndarray:
     first appearance; DBSCAN noise becomes singleton clusters."""
     from sklearn.cluster import DBSCAN  # imported here: sklearn is slow to import
 
-    raw = DBSCAN(eps=config.eps, min_samples=config.min_samples).fit(centres).labels_
+    # a k-d tree gives the same (exact) neighbourhoods as brute force, without the OpenMP
+    # start-up of sklearn's brute-force path, which costs tens of ms on a busy machine
+    raw = DBSCAN(eps=config.eps, min_samples=config.min_samples, algorithm="kd_tree").fit(centres).labels_
     labels = np.empty(len(raw), dtype=np.int64)
     mapping: dict[int, int] = {}
     for i, lab in enumerate(raw):
