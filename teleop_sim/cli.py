@@ -14,6 +14,8 @@ import sys
 COMMAND_MODULES = [
     "teleop_sim.world.command",
     "teleop_sim.evaluate",
+    "teleop_sim.report",
+    "teleop_sim.record",
 ]
 
 

@@ -1,0 +1,173 @@
+"""Write ``reports/NAME/README.md`` and its PNGs from a results directory.
+
+Every number comes from the results files written by ``teleop-sim evaluate`` (unit directories,
+``summary.json``) and, when present, ``run.json`` written by ``teleop-sim run`` (stage timings and
+the job's config). Nothing is typed in except the paper's published figures
+(:mod:`teleop_sim.report.paper`), which are printed in their own, labelled rows.
+"""
+
+from __future__ import annotations
+
+import datetime as _dt
+import json
+import os
+import uuid
+from pathlib import Path
+
+import pandas as pd
+
+from teleop_sim.evaluate.provenance import git_commit, machine_info
+from teleop_sim.evaluate.session import EvaluationError
+from teleop_sim.evaluate.sweep import load_units, read_results
+from teleop_sim.report import figures, tables
+from teleop_sim.report.paper import PAPER_HARDWARE, PAPER_NOTES
+
+
+def _write(path: Path, text: str) -> None:
+    tmp = path.with_name(path.name + f".tmp-{uuid.uuid4().hex[:8]}")
+    tmp.write_text(text)
+    os.replace(tmp, path)
+
+
+def _section(title: str, body: str, note: str = "") -> str:
+    out = f"## {title}\n\n"
+    if note:
+        out += note.strip() + "\n\n"
+    return out + (body.strip() or "_No results of this kind in the results directory._") + "\n\n"
+
+
+def build_report(results_dir: str | os.PathLike, name: str, reports_root: str | os.PathLike = "reports",
+                 n_scenes: int = 3, noise_method: str = "incremental3d") -> Path:
+    """Build the report; returns the path of its README.md.
+
+    Args:
+        results_dir: a ``teleop-sim evaluate`` output directory.
+        name: report name; written to ``reports_root/name/``.
+        reports_root: parent directory of reports.
+        n_scenes: number of rooms drawn from above (ground truth beside each method).
+        noise_method: the method whose noise sweep fills Table 5 (falls back to any swept method).
+    """
+    if not name or "/" in name or name.startswith("."):
+        raise ValueError(f"report name must be a plain directory name, got {name!r}")
+    results_dir = Path(results_dir)
+    t = read_results(results_dir)
+    units = load_units(results_dir)
+    sessions, objects, updates = t["sessions"], t["objects"], t["updates"]
+    summary = json.loads((results_dir / "summary.json").read_text()) if (results_dir / "summary.json").is_file() else {}
+    run = json.loads((results_dir / "run.json").read_text()) if (results_dir / "run.json").is_file() else {}
+    out = Path(reports_root) / name
+    out.mkdir(parents=True, exist_ok=True)
+    machine = summary.get("machine") or machine_info()
+    clean = sessions[sessions["noise"] == "none"]
+
+    parts = [f"# Report `{name}`\n"]
+    parts.append(
+        f"Generated {_dt.datetime.now(_dt.timezone.utc).strftime('%Y-%m-%d %H:%M UTC')} from `{results_dir}` "
+        f"({len(units)} evaluation units: {clean['session'].nunique()} sessions x "
+        f"{clean['method'].nunique()} methods noise-free, {int((sessions['noise'] != 'none').sum())} noisy units). "
+        "Every table below is computed from those results files.\n")
+    if run:
+        parts.append(f"**The job (`teleop-sim run{' --quick' if run.get('quick') else ''}`) took "
+                     f"{run.get('elapsed_s', float('nan')):.0f} s** wall time on this machine "
+                     + "(" + ", ".join(f"{k} {v:.0f} s" for k, v in run.get("stages_s", {}).items()) + ").\n")
+    parts.append(f"Machine (evaluation): **{machine.get('cpu')}**, {machine.get('cores')} logical cores, "
+                 f"torch {machine.get('torch')} (playback timed on {summary_threads(units)} thread(s)), "
+                 f"Python {machine.get('python')}, {machine.get('os')}.\n")
+    parts.append(_conventions(units))
+
+    t1 = tables.runtime_table(sessions)
+    parts.append(_section("Table 1: runtime per update", tables.markdown(t1, 4, col_digits={"Hz": 1}),
+                          "Compute time from an update handed to the generator to its placed meshes out "
+                          "(network, retrieval and mesh placement), mean over updates; Hz = 1 / mean. "
+                          "`realtime rate` is the rate at which placed scenes came out when updates were handed "
+                          "over at their arrival times."))
+    parts.append(_section("Table 2: layout errors", tables.markdown(tables.layout_table(objects), 2),
+                          "Final scene after the last update, per generated object, paired with the ground truth "
+                          "by object id: E_pos, E_size (L2, cm), E_ang (absolute wrapped, degrees)."))
+    parts.append(_section("Table 3: shape (Chamfer distance and F-score)",
+                          tables.markdown(tables.shape_table(objects), 3),
+                          "Per object, between the generated mesh (retrieved asset on the predicted box) and the "
+                          "ground-truth mesh (GT asset on the GT box), on sampled surface points in metres. A "
+                          "missing object counts as one point at its GT centre and F-score 0."))
+    parts.append(_section("Table 4: curriculum ablation", tables.markdown(tables.curriculum_table(objects), 3)))
+
+    swept = sessions[sessions["noise"] != "none"]["method"].unique().tolist()
+    nm = noise_method if noise_method in swept else (swept[0] if swept else noise_method)
+    long = tables.noise_table(objects, nm)
+    body = ""
+    if not long.empty:
+        figures.noise_figure(long, out / "noise_robustness.png", nm)
+        n_sess = sessions[(sessions["method"] == nm) & (sessions["noise"] != "none")]["session"].nunique()
+        body = (f"Method: {tables.label(nm)}, {n_sess} sessions. Chamfer distance (m):\n\n"
+                + tables.markdown(tables.noise_wide(long, "CD m"), 3) + "\n\nF-score:\n\n"
+                + tables.markdown(tables.noise_wide(long, "F-score"), 3)
+                + "\n\n![noise robustness](noise_robustness.png)\n\n"
+                  "CD_0/CD_i and F_i/F_0 as in the paper's Figure 5 (1 = unaffected).")
+    parts.append(_section("Table 5: noise robustness", body,
+                          "Noise injected on load (Appendix A.2): exactly floor(p N) nodes or edges of each session."))
+
+    lt = tables.link_table(sessions, units)
+    parts.append(_section("Link comparison", tables.markdown(lt, 1),
+                          "Scene-graph updates against raw RGB-D and point-cloud streaming over the very same links "
+                          "(the comparison streams are recorded in each log on a copy of the link). "
+                          "For the scene-graph stream the latency is end to end (robot send to placed meshes); "
+                          "for the comparison streams it is delivery only (send to arrival), before any decoding."))
+    if len(updates):
+        figures.latency_figure(updates, out / "latency_cdf.png")
+        parts.append("![latency](latency_cdf.png)\n\n")
+
+    pics = []
+    methods = tables._order(clean["method"])
+    for sid in sorted(clean["session"].unique())[:n_scenes]:
+        fn = f"topdown_{sid}.png".replace("/", "_")
+        figures.topdown_figure(objects, sid, methods, out / fn)
+        pics.append(f"![{sid}]({fn})")
+    parts.append(_section("Scenes from above (paper Figure 4)", "\n\n".join(pics),
+                          "Ground truth beside each method's final scene; grey outlines are the ground truth, "
+                          "dashed red outlines are missing objects, arrows point to each object's front."))
+
+    parts.append(_section("The paper's figures beside ours", tables.markdown(tables.paper_table(sessions, objects), 3),
+                          f"**Other data and other hardware**: the paper's rows were measured on {PAPER_HARDWARE}; "
+                          f"ours on {machine.get('cpu')} (CPU) with synthetic procedural rooms. They are not a "
+                          f"like-for-like comparison. {PAPER_NOTES}"))
+    parts.append(_section("Provenance", _provenance(units, summary, run, machine)))
+    if summary.get("warnings") or summary.get("failed"):
+        notes = [f"- warning: {w}" for w in summary.get("warnings", [])]
+        notes += [f"- failed unit {k}: {v}" for k, v in summary.get("failed", {}).items()]
+        parts.append(_section("Damaged logs and failures", "\n".join(notes)))
+    readme = out / "README.md"
+    _write(readme, "\n".join(parts))
+    return readme
+
+
+def summary_threads(units: list[dict]) -> str:
+    vals = sorted({str(u.get("eval", {}).get("torch_threads", "?")) for u in units})
+    return "/".join(vals)
+
+
+def _conventions(units: list[dict]) -> str:
+    ev = units[0].get("eval", {}) if units else {}
+    return (f"Conventions: CD = Eq. 10 with the two directed means "
+            f"{'summed' if ev.get('chamfer_directions', 'sum') == 'sum' else 'averaged'}, "
+            f"{ev.get('n_points')} surface points per object, F-score threshold {ev.get('fscore_threshold')} m, "
+            f"pacing {', '.join(sorted({u.get('eval', {}).get('pacing', '?') for u in units}))}.\n")
+
+
+def _provenance(units: list[dict], summary: dict, run: dict, machine: dict) -> str:
+    links = sorted({str(u["summary"].get("link")) for u in units})
+    seeds = sorted({str(u.get("session_config", {}).get("seed")) for u in units})
+    rooms = sorted({str(u["summary"].get("room_type")) for u in units})
+    versions = {}
+    for u in units:
+        v = u.get("session_config", {}).get("versions")
+        if isinstance(v, dict):
+            versions.update(v)
+    lines = [f"- results git commit: `{summary.get('git_commit', 'unknown')}`; report built at `{git_commit()}`",
+             f"- machine: {json.dumps(machine, sort_keys=True)}",
+             f"- sessions: {len({u['summary']['session'] for u in units})} ({', '.join(rooms)}); links: {', '.join(links)}",
+             f"- session seeds: {', '.join(seeds)}",
+             f"- recorder versions: {json.dumps(versions, sort_keys=True) if versions else 'not recorded'}",
+             f"- evaluation config: `{json.dumps(units[0].get('eval', {}), sort_keys=True) if units else '{}'}`"]
+    if run:
+        lines.append(f"- job config: `{json.dumps(run.get('config', {}), sort_keys=True)}`")
+    return "\n".join(lines)
