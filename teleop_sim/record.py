@@ -1,0 +1,403 @@
+"""``teleop-sim record`` (record sessions into MCAP logs) and ``teleop-sim inspect`` (summarise one).
+
+``teleop-sim record --category bedroom --sessions N --link NAME [link options] --seed S --out logs/``
+records N sessions: rooms from ``generate_split(category, "test", N, seed, assets)`` with the
+procedural asset library (``--asset-seed``), or, with ``--scenes DIR``, the rooms of the SG-FRONT
+files ``DIR/{relationships,obj_boxes}_{category}_{split}.json`` (``--split``, default test). For
+SG-FRONT rooms every object gets the asset of its class that best fits its box
+(:meth:`inc3d.assets.AssetDatabase.best_fit`, done by :func:`inc3d.datasets.sgfront.load_split`)
+unless its asset id is in the database; the database is ``--assets DIR`` when given (the user's
+own meshes), else ``DIR/assets`` when present (written by ``teleop-sim world``), else the
+procedural library.
+
+Each session is one file ``OUT/{scene_id}__{link tag}__s{seed}.mcap`` (:mod:`teleop_sim.log`).
+Session i draws everything from ``SeedSequence([seed, i])``: the same arguments give the same
+bytes. Link, perception and robot options are generated from the fields of
+:class:`~teleop_sim.link.LinkConfig`, :class:`~teleop_sim.robot.PerceptionNoise` and
+:class:`~teleop_sim.robot.RobotConfig` (``--delay-ms``, ``--trace``, ``--position-sigma-m`` ...).
+
+``teleop-sim inspect LOG [--json]`` prints topics (schema, encoding, count, bytes), duration, the
+link statistics of the updates and of the comparison streams, and any problems found.
+"""
+
+from __future__ import annotations
+
+import argparse
+import inspect as _inspect
+import json
+import math
+import re
+import sys
+import warnings
+from dataclasses import dataclass, field, fields
+from pathlib import Path
+
+import numpy as np
+
+from inc3d.graph import Scene
+from teleop_sim.link import DEFAULT_STREAMS, LinkConfig, StreamSpec, make_link, simulate_streams
+from teleop_sim.link.config import MODELS
+from teleop_sim.log import topics
+from teleop_sim.log.schemas import dumps, encode_scene, encode_update
+from teleop_sim.log.writer import SessionWriter
+from teleop_sim.robot import PerceptionNoise, Robot, RobotConfig
+
+
+@dataclass
+class SessionConfig:
+    """Everything a session depends on besides its room and seed."""
+
+    link: LinkConfig = field(default_factory=LinkConfig)
+    noise: PerceptionNoise = field(default_factory=PerceptionNoise)
+    robot: RobotConfig = field(default_factory=RobotConfig)
+    streams: tuple[StreamSpec, ...] = DEFAULT_STREAMS  # comparison streams (empty: none)
+    stream_batch_frames: int = 30  # frames per message on the stream channel
+    chunk_size: int = 256 * 1024  # MCAP chunk size, bytes
+    sequence: object = None  # inc3d.datasets.sequences.SequenceConfig, None = defaults
+
+    def __post_init__(self):
+        if not isinstance(self.stream_batch_frames, int) or self.stream_batch_frames < 1:
+            raise ValueError(f"stream_batch_frames must be an integer >= 1, got {self.stream_batch_frames!r}")
+        names = [s.name for s in self.streams]
+        if len(set(names)) != len(names):
+            raise ValueError(f"stream names must be unique, got {names}")
+
+
+@dataclass
+class SessionResult:
+    """What one recorded session contains."""
+
+    path: Path
+    scene_id: str
+    updates_sent: int
+    updates_delivered: int
+    payload_bytes: int
+    duration_ns: int
+    delays_ns: np.ndarray  # (delivered,) int64
+
+
+def session_seeds(seed: int) -> dict[str, int]:
+    """The independent seeds a session draws from (perception, link)."""
+    s = np.random.SeedSequence(int(seed)).generate_state(2, dtype=np.uint32)
+    return {"perception": int(s[0]), "link": int(s[1])}
+
+
+def _versions() -> dict:
+    import importlib.metadata as md
+
+    import inc3d
+    import teleop_sim
+
+    try:
+        mcap_version = md.version("mcap")
+    except md.PackageNotFoundError:  # pragma: no cover
+        mcap_version = "unknown"
+    return {"teleop_sim": teleop_sim.__version__, "inc3d": inc3d.__version__, "mcap": mcap_version,
+            "log_format": topics.FORMAT_VERSION}
+
+
+def link_tag(config: LinkConfig) -> str:
+    """Short file-name tag of a link (model, or the trace name)."""
+    tag = config.model if config.model != "trace" else Path(config.trace).name
+    return re.sub(r"[^A-Za-z0-9._-]+", "-", tag)
+
+
+def record_session(scene: Scene, path: str | Path, config: SessionConfig | None = None, seed: int = 0,
+                   assets=None, source: str = "generated", plan=None) -> SessionResult:
+    """Record one session of ``scene`` into ``path`` (written atomically).
+
+    Args:
+        scene: the room (ground truth; objects should carry shape features and asset ids).
+        path: output ``.mcap`` file.
+        config: link, perception, robot and stream settings.
+        seed: the session seed (perception and link draws).
+        assets: asset database for the relation rules (style/material).
+        source: recorded in the metadata (``generated`` or ``sgfront``).
+        plan: a ready :class:`~inc3d.datasets.sequences.SequencePlan` (skips planning).
+    """
+    config = config if config is not None else SessionConfig()
+    seeds = session_seeds(seed)
+    robot = Robot(scene, assets, config.noise, config.robot, config.sequence, seed=seeds["perception"], plan=plan)
+    sent = robot.updates()
+    payloads = [encode_update(s.update, s.sequence, s.send_time_ns) for s in sent]
+    link = make_link(config.link)
+    send = np.array([s.send_time_ns for s in sent], dtype=np.int64)
+    d = link.transmit(send, np.array([len(p) for p in payloads], dtype=np.int64), seed=seeds["link"])
+    start = config.robot.start_time_ns
+    end = int(send.max()) if send.size else start
+    period = max((1e9 / s.rate_hz for s in config.streams), default=0.0)
+    duration = max(end - start, 0) + int(round(period))
+    streams = simulate_streams(link, duration, config.streams, seed=seeds["link"], start_ns=start)
+
+    metadata = {
+        "format": topics.FORMAT_NAME, "format_version": str(topics.FORMAT_VERSION),
+        "scene_id": scene.scene_id, "room_type": scene.room_type, "source": source, "seed": str(int(seed)),
+        "link": json.dumps(config.link.to_dict(), sort_keys=True),
+        "noise": json.dumps(config.noise.to_dict(), sort_keys=True),
+        "robot": json.dumps(config.robot.to_dict(), sort_keys=True),
+        "streams": json.dumps([s.to_dict() for s in config.streams], sort_keys=True),
+        "versions": json.dumps(_versions(), sort_keys=True),
+    }
+    with SessionWriter(path, chunk_size=config.chunk_size) as w:
+        w.write_metadata(metadata)
+        w.write(topics.GROUND_TRUTH, encode_scene(scene), start, start)
+        order = np.lexsort((np.arange(len(sent)), d.arrival_time_ns))
+        for i in order:
+            if not d.lost[i]:
+                w.write(topics.UPDATES, payloads[i], int(d.arrival_time_ns[i]), int(send[i]), sent[i].sequence)
+        for i, s in enumerate(sent):
+            rec = {"stream": "updates", "sequence": s.sequence, "step": s.update.step, **d.record(i)}
+            t_log = int(d.send_time_ns[i]) if d.lost[i] else int(d.arrival_time_ns[i])
+            w.write(topics.LINK_STATS, dumps(rec), t_log, int(send[i]), s.sequence)
+        for spec in config.streams:
+            sd = streams[spec.name]
+            b = config.stream_batch_frames
+            for j in range(0, len(sd), b):
+                sl = slice(j, j + b)
+                arr = sd.arrival_time_ns[sl]
+                msg = {"stream": spec.name, "rate_hz": spec.rate_hz, "first_frame": j,
+                       "frame_bytes": sd.payload_bytes[sl].tolist(), "wire_bytes": sd.wire_bytes[sl].tolist(),
+                       "packets": sd.packets[sl].tolist(), "send_time_ns": sd.send_time_ns[sl].tolist(),
+                       "arrival_time_ns": [None if a < 0 else a for a in arr.tolist()],
+                       "lost": sd.lost[sl].tolist()}
+                t0 = int(sd.send_time_ns[j])
+                w.write(topics.STREAM_FRAMES, dumps(msg), t0, t0, j)
+    ok = ~d.lost
+    return SessionResult(Path(path), scene.scene_id, len(sent), int(ok.sum()), int(sum(map(len, payloads))),
+                         duration, (d.arrival_time_ns - d.send_time_ns)[ok])
+
+
+def record_sessions(scenes: list[Scene], out_dir: str | Path, config: SessionConfig | None = None, seed: int = 0,
+                    assets=None, source: str = "generated", progress: bool = True) -> list[SessionResult]:
+    """Record one session per scene into ``out_dir``; session i uses seed ``SeedSequence([seed, i])``."""
+    from tqdm import tqdm
+
+    config = config if config is not None else SessionConfig()
+    out_dir = Path(out_dir)
+    results = []
+    for i, scene in enumerate(tqdm(scenes, desc="record", unit="session", disable=not progress)):
+        s = int(np.random.SeedSequence([int(seed), i]).generate_state(1, dtype=np.uint32)[0])
+        path = out_dir / f"{scene.scene_id}__{link_tag(config.link)}__s{seed}.mcap"
+        results.append(record_session(scene, path, config, s, assets, source))
+    return results
+
+
+# ---------------------------------------------------------------------------------------------
+# command line
+# ---------------------------------------------------------------------------------------------
+
+def _field_help(cls) -> dict[str, str]:
+    """Field comments (``name: type = default  # help``) of a dataclass, as help texts."""
+    helps = {}
+    for line in _inspect.getsource(cls).splitlines():
+        m = re.match(r"\s+(\w+): [^=]+=.*#\s*(.*)$", line)
+        if m:
+            helps[m.group(1)] = m.group(2)
+    return helps
+
+
+_OPTION_GROUPS = (("link", LinkConfig, {"model"}), ("perception noise", PerceptionNoise, set()),
+                  ("robot", RobotConfig, set()))
+
+
+def _add_dataclass_options(parser: argparse.ArgumentParser) -> None:
+    for title, cls, skip in _OPTION_GROUPS:
+        group = parser.add_argument_group(title)
+        helps = _field_help(cls)
+        for f in fields(cls):
+            if f.name in skip:
+                continue
+            flag = "--" + f.name.replace("_", "-")
+            default = f.default
+            kind = type(default)
+            help_text = f"{helps.get(f.name, '')} (default: {default!r})"
+            if kind is bool:
+                group.add_argument(flag, dest=f.name, action=argparse.BooleanOptionalAction, default=None,
+                                   help=help_text)
+            else:
+                group.add_argument(flag, dest=f.name, type=kind, default=None, help=help_text)
+
+
+def _build(cls, args, extra: dict | None = None):
+    values = {f.name: getattr(args, f.name) for f in fields(cls) if getattr(args, f.name, None) is not None}
+    return cls(**{**values, **(extra or {})})
+
+
+def config_from_args(args) -> SessionConfig:
+    """A :class:`SessionConfig` from parsed ``record`` arguments (raises ValueError on bad values)."""
+    link = _build(LinkConfig, args, {"model": args.link})
+    noise = PerceptionNoise.none() if args.no_noise else _build(PerceptionNoise, args)
+    robot = _build(RobotConfig, args)
+    if args.streams == "none":
+        streams: tuple = ()
+    else:
+        by_name = {s.name: s for s in DEFAULT_STREAMS}
+        wanted = [s.strip() for s in args.streams.split(",") if s.strip()]
+        bad = [s for s in wanted if s not in by_name]
+        if bad:
+            raise ValueError(f"unknown stream(s) {bad}; expected 'none' or a comma list of: {', '.join(by_name)}")
+        streams = tuple(by_name[s] for s in wanted)
+    return SessionConfig(link=link, noise=noise, robot=robot, streams=streams)
+
+
+def _load_scenes(args):
+    from inc3d.assets import AssetDatabase
+    from teleop_sim.world.asset_library import build_asset_database
+
+    if args.scenes:
+        from inc3d.datasets.sgfront import load_split
+
+        scenes_dir = Path(args.scenes)
+        if args.assets:
+            assets = AssetDatabase.load(args.assets)
+        elif (scenes_dir / "assets" / "index.json").is_file():
+            assets = AssetDatabase.load(scenes_dir / "assets")
+        else:
+            assets = build_asset_database(seed=args.asset_seed)
+        scenes = load_split(scenes_dir, args.category, args.split, assets=assets)
+        if args.sessions:
+            scenes = scenes[: args.sessions]
+        return scenes, assets, "sgfront"
+    from teleop_sim.world.rooms import generate_split
+
+    assets = AssetDatabase.load(args.assets) if args.assets else build_asset_database(seed=args.asset_seed)
+    return generate_split(args.category, args.split, args.sessions, args.seed, assets), assets, "generated"
+
+
+def run_record(args) -> int:
+    try:
+        config = config_from_args(args)
+    except ValueError as e:
+        print(f"teleop-sim record: error: {e}", file=sys.stderr)
+        return 2
+    scenes, assets, source = _load_scenes(args)
+    if not scenes:
+        print("teleop-sim record: error: no rooms to record", file=sys.stderr)
+        return 2
+    results = record_sessions(scenes, args.out, config, args.seed, assets, source, progress=not args.quiet)
+    sent = sum(r.updates_sent for r in results)
+    got = sum(r.updates_delivered for r in results)
+    delays = np.concatenate([r.delays_ns for r in results]) if results else np.zeros(0)
+    p = (lambda q: f"{np.percentile(delays, q) / 1e6:.1f}") if delays.size else (lambda q: "n/a")
+    print(f"recorded {len(results)} sessions into {args.out}: {sent} updates sent, {got} delivered, "
+          f"delay p50 {p(50)} ms, p95 {p(95)} ms")
+    return 0
+
+
+def register(subparsers) -> None:
+    from teleop_sim.world.rooms import CATEGORIES, SPLITS
+
+    rec = subparsers.add_parser("record", help="record teleoperation sessions into MCAP logs",
+                                description=__doc__.split("\n\n")[1])
+    rec.add_argument("--category", default="bedroom", choices=CATEGORIES, help="room category (default: bedroom)")
+    rec.add_argument("--sessions", type=int, default=10,
+                     help="number of sessions (generated rooms); with --scenes, at most this many (0 = all)")
+    rec.add_argument("--split", default="test", choices=SPLITS, help="split the rooms come from (default: test)")
+    rec.add_argument("--link", default="ideal", choices=MODELS, help="link model (default: ideal)")
+    rec.add_argument("--seed", type=int, default=0, help="seed of the rooms and sessions (default: 0)")
+    rec.add_argument("--asset-seed", type=int, default=0, help="seed of the procedural asset library (default: 0)")
+    rec.add_argument("--out", default="logs", help="output directory (default: logs)")
+    rec.add_argument("--scenes", default=None, help="record the rooms of SG-FRONT files in this directory")
+    rec.add_argument("--assets", default=None, help="asset database directory (the user's own meshes)")
+    rec.add_argument("--streams", default=",".join(s.name for s in DEFAULT_STREAMS),
+                     help="comparison streams: 'none' or a comma list (default: all)")
+    rec.add_argument("--no-noise", action="store_true", help="perfect perception (all noise sigmas 0)")
+    rec.add_argument("--quiet", action="store_true", help="no progress bar")
+    _add_dataclass_options(rec)
+    rec.set_defaults(func=run_record)
+
+    ins = subparsers.add_parser("inspect", help="summarise a session log",
+                                description="Print topics, counts, duration, bytes and link statistics of a log.")
+    ins.add_argument("log", help="a .mcap session log")
+    ins.add_argument("--json", action="store_true", help="print the summary as JSON")
+    ins.set_defaults(func=run_inspect)
+
+
+# ---------------------------------------------------------------------------------------------
+# inspect
+# ---------------------------------------------------------------------------------------------
+
+def _pct_ms(values_ns, q) -> float | None:
+    v = np.asarray(values_ns, dtype=np.float64)
+    return None if v.size == 0 else round(float(np.percentile(v, q)) / 1e6, 3)
+
+
+def summarise_log(path: str | Path) -> dict:
+    """The ``inspect`` summary of a log as a dict (see :func:`run_inspect`)."""
+    from teleop_sim.log.reader import LogReader
+
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        r = LogReader(path)
+    t0, t1 = r.time_range_ns()
+    counts, nbytes = r.topic_counts(), r.topic_bytes()
+    out = {
+        "path": str(path), "file_bytes": Path(path).stat().st_size,
+        "format_version": r.config.get("format_version"), "scene_id": r.config.get("scene_id"),
+        "seed": r.config.get("seed"), "link": r.config.get("link"),
+        "duration_s": round((t1 - t0) / 1e9, 6),
+        "topics": {t: {"schema": r.schemas.get(t, ("?", "?"))[0], "encoding": r.encodings.get(t, "?"),
+                       "messages": counts.get(t, 0), "bytes": nbytes.get(t, 0)} for t in sorted(counts)},
+        "problems": r.problems, "truncated": r.truncated, "notes": list(r.recovered),
+        "warnings": [str(w.message) for w in caught],
+    }
+    stats = r.link_stats()
+    if stats:
+        delays = [s["delay_ns"] for s in stats if not s.get("lost") and s.get("delay_ns") is not None]
+        out["updates"] = {
+            "sent": len(stats), "delivered": len(delays), "lost": sum(1 for s in stats if s.get("lost")),
+            "payload_bytes": sum(s.get("payload_bytes", 0) for s in stats),
+            "wire_bytes": sum(s.get("wire_bytes", 0) for s in stats),
+            "packets": sum(s.get("packets", 0) for s in stats),
+            "retransmissions": sum(s.get("retransmissions", 0) for s in stats),
+            "delay_ms": {"p50": _pct_ms(delays, 50), "p95": _pct_ms(delays, 95), "max": _pct_ms(delays, 100)},
+        }
+    streams = {}
+    for name, a in r.stream_frames().items():
+        ok = ~a["lost"]
+        lat = (a["arrival_time_ns"] - a["send_time_ns"])[ok]
+        span = (a["send_time_ns"][-1] - a["send_time_ns"][0]) / 1e9 if len(ok) > 1 else 0.0
+        streams[name] = {"frames": int(len(ok)), "lost": int((~ok).sum()), "frame_bytes": int(a["frame_bytes"][0]),
+                         "offered_mbps": round(float(a["wire_bytes"].sum()) * 8 / 1e6 / span, 3) if span else None,
+                         "delay_ms": {"p50": _pct_ms(lat, 50), "p95": _pct_ms(lat, 95), "max": _pct_ms(lat, 100)}}
+    out["streams"] = streams
+    return out
+
+
+def format_summary(s: dict) -> str:
+    """Human-readable text of :func:`summarise_log`'s dict."""
+    lines = [f"{s['path']}: {s['file_bytes']:,} bytes, log format v{s['format_version']}, scene {s['scene_id']}, "
+             f"seed {s['seed']}", f"duration: {s['duration_s']:.3f} s"]
+    link = s.get("link") or {}
+    if link:
+        keys = ("model", "trace", "rate_mbps", "delay_ms", "jitter_ms", "loss", "queue", "transport")
+        lines.append("link: " + ", ".join(f"{k}={link[k]}" for k in keys if k in link and link[k] not in ("", None)))
+    lines.append(f"{'topic':<22}{'schema':<26}{'encoding':<10}{'messages':>9}{'bytes':>12}")
+    for t, v in s["topics"].items():
+        lines.append(f"{t:<22}{v['schema']:<26}{v['encoding']:<10}{v['messages']:>9}{v['bytes']:>12,}")
+    u = s.get("updates")
+    if u:
+        d = u["delay_ms"]
+        lines.append(f"updates: {u['sent']} sent, {u['delivered']} delivered, {u['lost']} lost; "
+                     f"{u['payload_bytes']:,} payload bytes, {u['wire_bytes']:,} on the wire in {u['packets']} packets, "
+                     f"{u['retransmissions']} retransmitted; delay ms p50 {d['p50']} p95 {d['p95']} max {d['max']}")
+    for name, v in s.get("streams", {}).items():
+        d = v["delay_ms"]
+        lines.append(f"stream {name}: {v['frames']} frames of {v['frame_bytes']:,} B "
+                     f"({v['offered_mbps']} Mbit/s offered), {v['lost']} lost; delay ms p50 {d['p50']} "
+                     f"p95 {d['p95']} max {d['max']}")
+    lines.append(f"problems: {s['problems']}" + (" (truncated)" if s["truncated"] else ""))
+    lines.extend(f"  {n}" for n in s["notes"])
+    return "\n".join(lines)
+
+
+def run_inspect(args) -> int:
+    from teleop_sim.log.errors import LogError
+
+    try:
+        s = summarise_log(args.log)
+    except LogError as e:
+        print(f"teleop-sim inspect: error: {e}", file=sys.stderr)
+        return 2
+    print(json.dumps(s, indent=1) if args.json else format_summary(s))
+    return 0
