@@ -22,8 +22,9 @@ Two layers, at most one edge each
        ``right`` when ``d.y < 0`` likewise.
     4. ``close by``: footprint gap < ``close_by_gap`` (the diagonal cases rule 3 leaves open).
 
-    *Comparison*, once per unordered candidate pair, oriented from the lower id to the higher,
-    first rule of ``comparison_priority`` that holds:
+    *Comparison*, once per unordered candidate pair, first rule of ``comparison_priority`` that
+    holds; the edge runs from the lower id to the higher when the two ids sum to an even number
+    and the other way otherwise (deterministic, and balanced between bigger/smaller):
 
     - ``symmetrical to``: same class and same asset (or, without assets, same size within
       ``symmetry_tol``), and a third object ``c`` exists such that mirroring ``s``'s centre
@@ -207,6 +208,14 @@ def candidate_pairs(objects: list[SceneObject], config: RelationConfig) -> tuple
     return pairs, gaps
 
 
+def _orient(objects: list[SceneObject], i: int, j: int) -> tuple[int, int]:
+    """Subject and object of a comparison edge: the lower id first when the two ids sum to an
+    even number, the higher id first otherwise (balances bigger/smaller, taller/shorter without
+    randomness, since layouts tend to give big furniture low ids)."""
+    lo, hi = (i, j) if objects[i].id < objects[j].id else (j, i)
+    return (lo, hi) if (objects[i].id + objects[j].id) % 2 == 0 else (hi, lo)
+
+
 def derive_relations(objects: list[SceneObject], assets=None, config: RelationConfig | None = None) -> list[Relation]:
     """Relations of a room by the documented rules.
 
@@ -226,14 +235,14 @@ def derive_relations(objects: list[SceneObject], assets=None, config: RelationCo
         name = spatial_predicate(objects[i], objects[j], config, gap=float(gaps[i, j]))
         if name is not None:
             out.add(Relation(objects[i].id, P[name], objects[j].id))
-    unordered = {(i, j) if objects[i].id < objects[j].id else (j, i) for i, j in pairs}
+    unordered = {_orient(objects, i, j) for i, j in pairs}
     # members of one set (same class and asset) are compared whatever their distance
     for i in range(len(objects)):
         for j in range(i + 1, len(objects)):
             a, b = objects[i], objects[j]
             if a.cls == b.cls and a.asset_id is not None and a.asset_id == b.asset_id \
                     and is_symmetric(a, b, objects, config):
-                unordered.add((i, j) if a.id < b.id else (j, i))
+                unordered.add(_orient(objects, i, j))
     for a, b in unordered:
         name = comparison_predicate(objects[a], objects[b], objects, assets, config)
         if name is not None:
