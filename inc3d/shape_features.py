@@ -13,9 +13,13 @@ factored out: the object's front must face +x and its up +z, as everywhere in th
 Layout of the default feature (``SHAPE_FEATURE_DIM = 74``, float32)::
 
     [0:64]   sqrt of the fraction of surface area in each cell of a 4x4x4 grid over the unit
-             box, cell index = ix * 16 + iy * 4 + iz (ix along x from -0.5). The fractions sum
-             to 1; their square roots form a unit vector, so the L2 distance between two grids is
-             (sqrt 2 times) the Hellinger distance between the area distributions (0 .. 1.41).
+             box, cell index = ix * 16 + iy * 4 + iz (ix along x from -0.5). Each surface sample
+             is shared trilinearly between the centres of the cells around it (a soft histogram),
+             so the feature varies continuously with the geometry: a face lying exactly on a cell
+             boundary, common in box-built furniture, splits evenly instead of flipping cells with
+             rounding noise. The fractions sum to 1; their square roots form a unit vector, so the
+             L2 distance between two grids is (sqrt 2 times) the Hellinger distance between the
+             area distributions (0 .. 1.41).
     [64:67]  area-weighted mean position (x, y, z), unit-box coordinates (-0.5 .. 0.5).
     [67:70]  area-weighted standard deviation along x, y, z (0 .. 0.5).
     [70:73]  fraction of the area whose face normal is closest to the x, y, z axis (sum 1).
@@ -103,6 +107,24 @@ def _to_unit_box(tris: np.ndarray) -> np.ndarray:
     return (tris - (lo + hi) / 2) * scale
 
 
+def _soft_grid(pts: np.ndarray, g: int) -> np.ndarray:
+    """(g**3,) fractions of points per cell, each point shared trilinearly among the centres of
+    the cells around it (so a face lying on a cell boundary splits evenly instead of flipping
+    with rounding noise; points beyond the outermost centres go to the edge cell)."""
+    u = np.clip((pts + 0.5) * g - 0.5, 0.0, g - 1.0)  # position in cell-centre units
+    i0 = np.minimum(np.floor(u).astype(np.int64), max(g - 2, 0))
+    t = u - i0
+    occ = np.zeros(g ** 3, dtype=np.float64)
+    for dx in (0, 1):
+        for dy in (0, 1):
+            for dz in (0, 1):
+                idx = np.minimum(i0 + np.array([dx, dy, dz]), g - 1)
+                w = (np.where(dx, t[:, 0], 1 - t[:, 0]) * np.where(dy, t[:, 1], 1 - t[:, 1])
+                     * np.where(dz, t[:, 2], 1 - t[:, 2]))
+                occ += np.bincount((idx[:, 0] * g + idx[:, 1]) * g + idx[:, 2], weights=w, minlength=g ** 3)
+    return occ / len(pts)
+
+
 def compute_shape_feature(mesh: trimesh.Trimesh, config: ShapeFeatureConfig | None = None) -> np.ndarray:
     """Shape feature of a mesh (see the module docstring for the layout).
 
@@ -145,10 +167,7 @@ def compute_shape_feature(mesh: trimesh.Trimesh, config: ShapeFeatureConfig | No
     u, v = rng.random(cfg.n_samples), rng.random(cfg.n_samples)
     su = np.sqrt(u)
     pts = ((1 - su)[:, None] * a[face] + (su * (1 - v))[:, None] * b[face] + (su * v)[:, None] * c[face])
-    g = int(cfg.grid)
-    cell = np.clip(np.floor((pts + 0.5) * g).astype(np.int64), 0, g - 1)
-    flat = (cell[:, 0] * g + cell[:, 1]) * g + cell[:, 2]
-    occ = np.bincount(flat, minlength=g ** 3).astype(np.float64) / cfg.n_samples
+    occ = _soft_grid(pts, int(cfg.grid))
 
     feature = np.concatenate([np.sqrt(occ), mean, std, normal_frac, [np.log(total / 6.0)]])
     return feature.astype(np.float32)

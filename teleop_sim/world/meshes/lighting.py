@@ -97,58 +97,75 @@ def _cord(x, y, z0, z1):
     return vcyl(x, y, z0, z1, 0.005, sections=6)
 
 
+#: Length of the cord between the highest point of the shade and the ceiling mount (m).
+CORD_RANGE = (0.25, 0.8)
+CANOPY_T = 0.03  # canopy (ceiling mount) thickness
+
+
 def pendant_lamp(rng, v):
-    top = rng.uniform(0.5, 1.1)  # drop from the ceiling to the shade bottom
+    """Shade parts are built from z = 0 up; each hook (x, y, z) gets a cord up to the canopy."""
     rs = rng.uniform(0.12, 0.3)
     sh = rs * rng.uniform(0.5, 1.0)
-    parts = [disc(0, 0, top - 0.03, top, 0.07, sections=16)]
-    zs = 0.0  # shade bottom
+    parts, hooks = [], [(0.0, 0.0, sh)]
     if v == 0:
-        parts += [_cord(0, 0, sh * 0.9, top - 0.03), dome(0, 0, zs, rs, sh, downward=True)]
+        parts.append(dome(0, 0, 0.0, rs, sh, downward=True))
     elif v == 1:
-        parts += [_cord(0, 0, sh, top - 0.03), frustum(0, 0, zs, sh, rs, 0.03, 24, cap_bottom=False, cap_top=True)]
+        parts.append(frustum(0, 0, 0.0, sh, rs, 0.03, 24, cap_bottom=False, cap_top=True))
     elif v == 2:
-        parts += [_cord(0, 0, sh, top - 0.03), frustum(0, 0, zs, sh, rs, rs, 24, cap_bottom=False, cap_top=False),
-                  rod([-rs, 0, sh], [rs, 0, sh], 0.004, 4)]
+        parts += [frustum(0, 0, 0.0, sh, rs, rs, 24, cap_bottom=False, cap_top=False), rod([-rs, 0, sh], [rs, 0, sh], 0.004, 4)]
     elif v == 3:
-        parts += [_cord(0, 0, 2 * rs - 0.01, top - 0.03), sphere([0, 0, rs], rs, 2)]
+        parts.append(sphere([0, 0, rs], rs, 2))
+        hooks = [(0.0, 0.0, 2 * rs)]
     elif v == 4:
         n = int(rng.integers(5, 9))
         arm_z = sh * 0.5
-        parts += [_cord(0, 0, arm_z, top - 0.03), vcyl(0, 0, 0.0, arm_z + 0.1, 0.02, 10)]
+        parts.append(vcyl(0, 0, 0.0, arm_z + 0.1, 0.02, 10))
         for k in range(n):
             a = 2 * np.pi * k / n
             tip = [rs * np.cos(a), rs * np.sin(a), arm_z]
             parts += [rod([0, 0, arm_z - 0.05], tip, 0.008, 6), vcyl(tip[0], tip[1], arm_z, arm_z + 0.1, 0.012, 8)]
+        hooks = [(0.0, 0.0, arm_z + 0.1)]
     elif v == 5:
         r = rs * 0.5
         drops = sorted(rng.uniform(0.0, 0.4, size=3))
+        hooks = []
         for k, a in enumerate((0.0, 2 * np.pi / 3, 4 * np.pi / 3)):
             x, y = 1.3 * r * np.cos(a), 1.3 * r * np.sin(a)
-            z = drops[k]
-            parts += [_cord(x, y, z + 2 * r - 0.01, top - 0.03), sphere([x, y, z + r], r, 2)]
-        parts[0] = block(-1.3 * r - 0.03, 1.3 * r + 0.03, -1.3 * r - 0.03, 1.3 * r + 0.03, top - 0.03, top)
+            parts.append(sphere([x, y, drops[k] + r], r, 2))
+            hooks.append((x, y, drops[k] + 2 * r))
     elif v == 6:
         length = rng.uniform(0.8, 1.4)
-        parts = [block(-0.05, 0.05, -length / 2 + 0.05, length / 2 - 0.05, top - 0.03, top),
-                 block(-0.05, 0.05, -length / 2, length / 2, 0.0, 0.06)]
-        for y in (-length / 2 + 0.1, length / 2 - 0.1):
-            parts.append(_cord(0, y, 0.06, top - 0.03))
+        parts.append(block(-0.05, 0.05, -length / 2, length / 2, 0.0, 0.06))
+        hooks = [(0.0, y, 0.06) for y in (-length / 2 + 0.1, length / 2 - 0.1)]
     elif v == 7:
         n = 16
         ring = [(rs * np.cos(2 * np.pi * k / n), rs * np.sin(2 * np.pi * k / n), 0.02) for k in range(n)]
         for k in range(n):
             parts.append(rod(ring[k], ring[(k + 1) % n], 0.02, 6))
-        for k in range(0, n, n // 3 + 1):
-            parts.append(rod([ring[k][0], ring[k][1], 0.02], [0, 0, top - 0.03], 0.004, 4))
+        hooks = [ring[k] for k in range(0, n, n // 3 + 1)]  # three wires meeting at the canopy
     elif v == 8:
-        parts += [_cord(0, 0, sh * 1.4, top - 0.03), dome(0, 0, sh * 0.6, rs, sh * 0.8, downward=True),
-                  frustum(0, 0, zs, sh * 0.6, rs, rs, 24, cap_bottom=False, cap_top=False)]
+        parts += [dome(0, 0, sh * 0.6, rs, sh * 0.8, downward=True),
+                  frustum(0, 0, 0.0, sh * 0.6, rs, rs, 24, cap_bottom=False, cap_top=False)]
+        hooks = [(0.0, 0.0, sh * 1.4)]
     elif v == 9:
-        parts += [_cord(0, 0, sh * 1.6, top - 0.03), frustum(0, 0, zs, sh * 0.8, rs, rs * 0.5, 24, cap_bottom=False, cap_top=False),
+        parts += [frustum(0, 0, 0.0, sh * 0.8, rs, rs * 0.5, 24, cap_bottom=False, cap_top=False),
                   frustum(0, 0, sh * 0.8, sh * 1.6, rs * 0.6, 0.03, 24, cap_bottom=False, cap_top=True)]
+        hooks = [(0.0, 0.0, sh * 1.6)]
     else:
         raise ValueError(f"pendant_lamp variant {v} out of range")
+    shade_top = max(float(np.asarray(p.bounds)[1, 2]) for p in parts)
+    top = shade_top + rng.uniform(*CORD_RANGE) + CANOPY_T
+    hx = [h[0] for h in hooks]
+    hy = [h[1] for h in hooks]
+    if v == 7:  # wires converge on a small canopy
+        parts += [rod([x, y, z], [0.0, 0.0, top - CANOPY_T], 0.004, 4) for x, y, z in hooks]
+        parts.append(disc(0, 0, top - CANOPY_T, top, 0.07, sections=16))
+    else:
+        parts += [_cord(x, y, z - 0.01, top - CANOPY_T) for x, y, z in hooks]
+        if len(hooks) == 1:
+            parts.append(disc(hx[0], hy[0], top - CANOPY_T, top, 0.07, sections=16))
+        else:
+            parts.append(block(min(hx) - 0.04, max(hx) + 0.04, min(hy) - 0.04, max(hy) + 0.04, top - CANOPY_T, top))
     return join(parts)
 
 

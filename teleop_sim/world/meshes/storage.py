@@ -23,7 +23,7 @@ def _base(kind: str, d: float, w: float, rng) -> tuple[list, float]:
     if kind == "plinth":
         hb = rng.uniform(0.05, 0.1)
         return [block(-d / 2 + 0.03, d / 2 - 0.04, -w / 2 + 0.02, w / 2 - 0.02, 0.0, hb)], hb
-    if kind in ("legs", "tapered", "round"):
+    if kind in ("legs", "tapered", "round", "splayed"):
         hb = rng.uniform(0.1, 0.22)
         return legs4(-d / 2, d / 2, -w / 2, w / 2, 0.0, hb, 0.04, kind="square" if kind == "legs" else kind, inset=0.02), hb
     if kind == "sled":
@@ -153,10 +153,11 @@ def nightstand(rng, v):
 # -- wardrobe ---------------------------------------------------------------------------------
 
 WARDROBE_VARIANTS = (
-    "one door, plinth", "two doors, plinth", "three doors, plinth", "two doors, legs",
-    "three doors over a drawer row, plinth", "two sliding doors, plinth", "two doors with cornice, legs",
-    "three doors, mirror on the middle one, plinth", "two doors and an open shelf column, plinth",
-    "one door and a drawer column, legs",
+    "one door under an open hat compartment, plinth", "two doors, plinth", "three doors, tall legs",
+    "two doors over an open shoe shelf, legs", "L-shaped corner wardrobe, plinth",
+    "two sliding doors with open end shelves on the right, plinth",
+    "two doors with cornice, legs", "doors either side of an open hanging niche with a rail, plinth",
+    "two doors and an open shelf column, plinth", "open clothes rack: frame, hanging rail, shelves",
 )
 
 
@@ -166,36 +167,58 @@ def wardrobe(rng, v):
     w = doors * rng.uniform(0.45, 0.6) if v != 5 else rng.uniform(1.6, 2.4)
     if v == 8:
         w += rng.uniform(0.35, 0.5)
-    base = "legs" if v in (3, 6, 9) else "plinth"
-    if v in (0, 1, 2, 3):
-        parts = _closed(d, w, h, base, doors, 1, "door", rng)
-    elif v == 4:
+    base = "legs" if v in (2, 3, 6, 9) else "plinth"
+    if v == 0:
         parts, zb = _base(base, d, w, rng)
-        zm = zb + rng.uniform(0.35, 0.5)
-        parts += [block(-d / 2, d / 2, -w / 2, w / 2, zb, h)]
-        parts += _front(d, -w / 2, w / 2, zb, zm, doors, 1, "drawer") + _front(d, -w / 2, w / 2, zm, h, doors, 1, "door")
+        zm = h - rng.uniform(0.3, 0.45)
+        parts += [block(-d / 2, d / 2, -w / 2, w / 2, zb, zm)] + _front(d, -w / 2, w / 2, zb, zm, 1, 1, "door")
+        parts += _open_unit(d, -w / 2, w / 2, zm, h, 1, True, rng)
+    elif v in (1, 2):
+        parts = _closed(d, w, h, base, doors, 1, "door", rng)
+    elif v == 3:
+        parts, zb = _base(base, d, w, rng)
+        zm = zb + rng.uniform(0.3, 0.45)
+        parts += _open_unit(d, -w / 2, w / 2, zb, zm, 2, True, rng, top=False)
+        parts += [block(-d / 2, d / 2, -w / 2, w / 2, zm, h)] + _front(d, -w / 2, w / 2, zm, h, doors, 1, "door")
+    elif v == 4:  # main body along y plus a wing coming forward (+x) on the left (+y) end
+        parts, zb = _base(base, d, w, rng)
+        wing = rng.uniform(0.5, 0.8)
+        parts += [block(-d / 2, d / 2, -w / 2, w / 2, zb, h)] + _front(d, -w / 2, w / 2 - d, zb, h, 2, 1, "door")
+        parts += [block(d / 2, d / 2 + wing, w / 2 - d, w / 2, 0.0, h)]
+        door = block(d / 2 + 0.05, d / 2 + wing - 0.01, w / 2 - d - PROUD, w / 2 - d, zb + 0.01, h - 0.01)
+        parts.append(door)
     elif v == 5:
         parts, zb = _base(base, d, w, rng)
-        parts += [block(-d / 2, d / 2, -w / 2, w / 2, zb, h),
-                  block(d / 2, d / 2 + 0.02, -w / 2 + 0.01, 0.05, zb + 0.01, h - 0.01),
-                  block(d / 2 + 0.02, d / 2 + 0.04, -0.05, w / 2 - 0.01, zb + 0.01, h - 0.01),
-                  block(d / 2, d / 2 + 0.05, -w / 2, w / 2, h - 0.06, h)]
+        ye = -w / 2 + rng.uniform(0.25, 0.35)  # open end shelves on the right (-y)
+        parts += [block(-d / 2, d / 2, ye, w / 2, zb, h),
+                  block(d / 2, d / 2 + 0.02, ye + 0.01, (ye + w / 2) / 2 + 0.05, zb + 0.01, h - 0.01),
+                  block(d / 2 + 0.02, d / 2 + 0.04, (ye + w / 2) / 2 - 0.05, w / 2 - 0.01, zb + 0.01, h - 0.01),
+                  block(d / 2, d / 2 + 0.05, ye, w / 2, h - 0.06, h)]
+        parts += _open_unit(d, -w / 2, ye, zb, h, int(rng.integers(4, 7)), True, rng)
     elif v == 6:
         parts = _closed(d, w, h, base, doors, 1, "door", rng, extra=("cornice",))
     elif v == 7:
-        parts = _closed(d, w, h, base, doors, 1, "door", rng)
-        zb = parts[0].bounds[1][2]
-        parts.append(block(d / 2 + PROUD, d / 2 + PROUD + 0.01, -w / 6 + 0.06, w / 6 - 0.06, zb + 0.25, h - 0.25))
+        parts, zb = _base(base, d, w, rng)
+        a, b = -w / 2 + w / 3, w / 2 - w / 3
+        parts += [block(-d / 2, d / 2, -w / 2, a, zb, h), block(-d / 2, d / 2, b, w / 2, zb, h)]
+        parts += _front(d, -w / 2, a, zb, h, 1, 1, "door") + _front(d, b, w / 2, zb, h, 1, 1, "door")
+        parts += _open_unit(d, a, b, zb, h, 1, True, rng)
+        zr = h - rng.uniform(0.35, 0.5)
+        parts += [rod([0.0, a, zr], [0.0, b, zr], 0.012, 8), block(-d / 2, d / 2, a, b, zr + 0.12, zr + 0.14)]
     elif v == 8:
         parts, zb = _base(base, d, w, rng)
         yo = w / 2 - rng.uniform(0.35, 0.5)  # the open column is on the left (+y)
         parts += [block(-d / 2, d / 2, -w / 2, yo, zb, h)] + _front(d, -w / 2, yo, zb, h, doors, 1, "door")
         parts += _open_unit(d, yo, w / 2, zb, h, int(rng.integers(4, 7)), True, rng, books=False)
-    elif v == 9:
-        parts, zb = _base(base, d, w, rng)
-        ym = -w / 2 + w * 0.55
-        parts += [block(-d / 2, d / 2, -w / 2, w / 2, zb, h)]
-        parts += _front(d, -w / 2, ym, zb, h, 1, 1, "door") + _front(d, ym, w / 2, zb, h, 1, 5, "drawer")
+    elif v == 9:  # open rack: four posts, top shelf, rail under it, low shoe shelf
+        r = 0.015
+        parts = [vcyl(x, y, 0.0, h, r, sections=8) for x in (-d / 2 + r, d / 2 - r) for y in (-w / 2 + r, w / 2 - r)]
+        zr = h - rng.uniform(0.3, 0.45)
+        parts += [block(-d / 2, d / 2, -w / 2, w / 2, h - 0.03, h), block(-d / 2, d / 2, -w / 2, w / 2, 0.1, 0.13),
+                  rod([0.0, -w / 2, zr], [0.0, w / 2, zr], 0.012, 8)]
+        for k in range(int(rng.integers(2, 5))):  # a few hanging garments as thin slabs
+            y = -w / 2 + 0.1 + k * 0.12
+            parts.append(block(-d / 2 + 0.05, d / 2 - 0.05, y, y + 0.05, zr - rng.uniform(0.6, 1.1), zr - 0.03))
     else:
         raise ValueError(f"wardrobe variant {v} out of range")
     return join(parts)
@@ -379,8 +402,8 @@ def shelf(rng, v):
 # -- cabinet ----------------------------------------------------------------------------------
 
 CABINET_VARIANTS = (
-    "two doors, plinth", "tall, four doors in two rows", "drawers 3 x 2, legs", "sideboard: three doors, tapered legs",
-    "display: two doors below open shelves", "tall narrow single door, plinth", "chest of five drawers, plinth",
+    "two doors, plinth", "tall, four doors in two rows, cornice", "drawers 3 x 2, legs", "sideboard: three doors, tapered legs",
+    "display: two doors below open shelves", "tall narrow single door, round legs", "chest of five drawers, splayed legs",
     "two doors under a drawer row, legs", "two sliding doors, sled base", "open niche over two doors, legs",
 )
 
@@ -392,7 +415,7 @@ def cabinet(rng, v):
     if v == 0:
         parts = _closed(d, w, h, "plinth", 2, 1, "door", rng)
     elif v == 1:
-        parts = _closed(d, w, h, "plinth", 2, 2, "door", rng)
+        parts = _closed(d, w, h, "plinth", 2, 2, "door", rng, extra=("cornice",))
     elif v == 2:
         parts = _closed(d, w, h, "legs", 2, 3, "drawer", rng)
     elif v == 3:
@@ -403,9 +426,9 @@ def cabinet(rng, v):
         parts += [block(-d / 2, d / 2, -w / 2, w / 2, zb, zm)] + _front(d, -w / 2, w / 2, zb, zm, 2, 1, "door")
         parts += _open_unit(d * 0.7, -w / 2, w / 2, zm, h, 3, True, rng)
     elif v == 5:
-        parts = _closed(d, w, h, "plinth", 1, 1, "door", rng)
+        parts = _closed(d, w, h, "round", 1, 1, "door", rng)
     elif v == 6:
-        parts = _closed(d, w, h, "plinth", 1, 5, "drawer", rng)
+        parts = _closed(d, w, h, "splayed", 1, 5, "drawer", rng)
     elif v == 7:
         parts, zb = _base("legs", d, w, rng)
         zm = h - rng.uniform(0.15, 0.22)
