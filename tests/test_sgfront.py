@@ -132,6 +132,9 @@ def test_writer_rejects_bad_names_and_duplicate_scenes(tmp_path):
         write_sgfront([s], tmp_path, "bedroom", "../x")
     with pytest.raises(ValueError, match="scene ids must be unique.*fake-0-2"):
         write_sgfront([s, s], tmp_path, "bedroom", "train")
+    s.objects[1].box.centre[2] = float("nan")
+    with pytest.raises(ValueError, match="scene 'fake-0-2' object 1: box must be finite"):
+        write_sgfront([s], tmp_path, "bedroom", "train")
 
 
 # -- real-shaped import ---------------------------------------------------------------------------

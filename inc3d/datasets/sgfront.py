@@ -249,6 +249,9 @@ def write_sgfront(scenes: Iterable[Scene], out_dir: str | os.PathLike, room_type
                       "room_type": scene.room_type, "floor": _floor_yup(scene.floor)})
         entry: dict[str, Any] = {}
         for o in scene.objects:
+            if not np.all(np.isfinite(o.box.as_array())):
+                raise ValueError(f"scene {scene.scene_id!r} object {o.id}: box must be finite, "
+                                 f"got {o.box.as_array().tolist()}")
             p7 = [_num(v) for v in box_to_param7(o.box)]  # 8points from the rounded box: stable bytes
             entry[str(o.id)] = {
                 "param7": p7,
