@@ -124,6 +124,7 @@ class Placer:
     size_mode: str = "class_distribution"
     free_yaw_prob: float = 0.0
     items: list[Item] = field(default_factory=list)
+    reserved: list[Box] = field(default_factory=list)  # keep-out volumes (walkways, views), not objects
     _room_scale: float = field(default=1.0, init=False)
 
     def __post_init__(self):
@@ -196,10 +197,8 @@ class Placer:
         if fp[:, 0].min() < x0 or fp[:, 0].max() > x1 or fp[:, 1].min() < y0 or fp[:, 1].max() > y1:
             return False
         r = 0.5 * math.hypot(box.size[0], box.size[1])
-        for i, it in enumerate(self.items):
-            if i in ignore:
-                continue
-            o = it.box
+        others = [it.box for i, it in enumerate(self.items) if i not in ignore] + self.reserved
+        for o in others:
             if min(box.top, o.top) - max(box.bottom, o.bottom) <= TOUCH_TOLERANCE:
                 continue
             ro = 0.5 * math.hypot(o.size[0], o.size[1])
@@ -209,6 +208,10 @@ class Placer:
             if footprint_gap(fp, ofp) < self.clearance:
                 return False
         return True
+
+    def reserve(self, box: Box) -> None:
+        """Keep later objects out of ``box`` (e.g. the view between a sofa and its TV)."""
+        self.reserved.append(box)
 
     def add(self, cls: str, box: Box, asset: AssetRecord, group: str | None = None) -> int:
         """Append an accepted object; returns its index."""

@@ -22,7 +22,9 @@ def lounge(p: Placer) -> int:
     """Sofa, TV stand facing it and coffee table between them; returns the sofa's index.
 
     The TV stand stands against a wall; the sofa faces it at 2.0-3.6 m (front to front), against
-    the opposite wall when the room is shallower than that. Raises RestartRoom when nothing fits."""
+    the opposite wall when the room is shallower than that. The space between them (sofa wide,
+    1.5 m high) is reserved so no later furniture blocks the view. Raises RestartRoom when
+    nothing fits."""
     rng = p.rng
     if not p.available(["sofa"]):
         raise KeyError("asset database has no 'sofa' asset (needed for living rooms)")
@@ -69,6 +71,9 @@ def lounge(p: Placer) -> int:
             idx = p.add(name, b, asset)
             if name == "sofa":
                 sofa_idx = idx
+        # keep the view from the sofa to the TV (below 1.5 m) free of later furniture
+        view = sofa_front - tv_depth - 0.03
+        p.reserve(p.local_box(sofa, s_size[0] / 2 + view / 2, 0.0, np.array([view, s_size[1], 1.5]), 0.0))
         return sofa_idx
     raise RestartRoom("sofa group does not fit")
 
