@@ -197,12 +197,16 @@ class Trainer:
         feature_dim: shape-feature length D (from the asset database).
         vocab: class/predicate vocabulary.
         sequences: optional ready sequences per scene id (else built with ``build_sequence``).
+        log_path: CSV file rewritten after every epoch with the loss log (None: no file).
     """
 
     def __init__(self, config: TrainConfig, train_scenes: Sequence[Scene], val_scenes: Sequence[Scene],
                  feature_dim: int, vocab: Vocabulary = DEFAULT_VOCABULARY,
-                 sequences: dict[str, list[IncrementalUpdate]] | None = None):
+                 sequences: dict[str, list[IncrementalUpdate]] | None = None,
+                 log_path: str | os.PathLike | None = None):
         from inc3d.methods import method_spec
+
+        self.log_path = log_path
 
         if not train_scenes:
             raise ValueError("training needs at least one training room, got none")
@@ -304,6 +308,8 @@ class Trainer:
             row.update(self.validate() if self.val_seqs else {"val_loss": row["train_loss"]})
             row["seconds"] = round(time.perf_counter() - start, 2)
             self.history.append(row)
+            if self.log_path is not None:
+                write_log(self.log_path, self.history)
             if cfg.progress:
                 tqdm.write(" ".join(f"{k}={v:.4g}" if isinstance(v, float) else f"{k}={v}" for k, v in row.items()))
             if row["val_loss"] < best[0]:
@@ -342,9 +348,10 @@ def train_from_config(config: TrainConfig) -> Path:
     val = load_split(data, config.category, "val", assets)
     if config.max_train_rooms:
         train = train[:config.max_train_rooms]
-    trainer = Trainer(config, train, val, assets.feature_dim)
-    net, history = trainer.fit()
     path = checkpoint_path(config.out, config.method, config.category)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    trainer = Trainer(config, train, val, assets.feature_dim, log_path=path.with_suffix(".log.csv"))
+    net, history = trainer.fit()
     meta = {**config.to_dict(), "best_epoch": trainer.best_epoch, "train_rooms": len(train), "val_rooms": len(val)}
     save_checkpoint(path, net, config.method, config.category, trainer.stats, meta, history)
     write_log(path.with_suffix(".log.csv"), history)
