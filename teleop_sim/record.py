@@ -270,7 +270,11 @@ def run_record(args) -> int:
     except ValueError as e:
         print(f"teleop-sim record: error: {e}", file=sys.stderr)
         return 2
-    scenes, assets, source = _load_scenes(args)
+    try:
+        scenes, assets, source = _load_scenes(args)
+    except (OSError, ValueError) as e:
+        print(f"teleop-sim record: error: {e}", file=sys.stderr)
+        return 2
     if not scenes:
         print("teleop-sim record: error: no rooms to record", file=sys.stderr)
         return 2

@@ -121,6 +121,7 @@ class LogReader:
                 if name == "InvalidMagic" and self.header is None:
                     raise LogCorruptError(self.path, f"not an MCAP file ({e})") from None
                 if name == "CRCValidationError":
+                    footer = True  # the stream stops at the data-end record; the data was all read
                     self._problem(f"data section CRC mismatch ({e})")
                 else:
                     self.truncated = True
