@@ -16,7 +16,7 @@ import numpy as np
 from teleop_sim.world.layouts.common import Placer, RestartRoom
 from teleop_sim.world.layouts.furniture import desk_with_chair, side_pair, table_with_seat
 
-BED_CLASSES = {"double_bed": 0.88, "single_bed": 0.07, "kids_bed": 0.05}
+BED_CLASSES = {"double_bed": 0.92, "single_bed": 0.05, "kids_bed": 0.03}
 
 
 def place_bed(p: Placer, ns_count: int) -> tuple[int, list[int]]:

@@ -124,8 +124,8 @@ def dining_set(p: Placer, centre_xy: np.ndarray | None = None, spread: float = 0
             yaw = float(rng.choice([0.0, math.pi / 2]))
             if rng.random() < p.free_yaw_prob * 0.5:
                 yaw = float(rng.uniform(-math.pi, math.pi))
-            cx = centre[0] + rng.uniform(-1, 1) * spread * max(0.0, (x1 - x0) / 2 - 1.0)
-            cy = centre[1] + rng.uniform(-1, 1) * spread * max(0.0, (y1 - y0) / 2 - 1.0)
+            cx = centre[0] + rng.uniform(-1, 1) * spread * max(0.0, (x1 - x0) / 2 - 0.8)
+            cy = centre[1] + rng.uniform(-1, 1) * spread * max(0.0, (y1 - y0) / 2 - 0.8)
             table = Box([cx, cy, t_size[2] / 2], t_size, yaw)
             boxes = [table]
             if c is not None and wanted:

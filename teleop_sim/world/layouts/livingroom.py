@@ -21,7 +21,7 @@ from teleop_sim.world.layouts.furniture import dining_set, side_pair
 def lounge(p: Placer) -> int:
     """Sofa, TV stand facing it and coffee table between them; returns the sofa's index.
 
-    The TV stand stands against a wall; the sofa faces it at 2.0-3.6 m (front to front), against
+    The TV stand stands against a wall; the sofa faces it at 1.9-3.2 m (front to front), against
     the opposite wall when the room is shallower than that. The space between them (sofa wide,
     1.5 m high) is reserved so no later furniture blocks the view. Raises RestartRoom when
     nothing fits."""
@@ -40,13 +40,13 @@ def lounge(p: Placer) -> int:
         half = p.along_range(k, max(s_size[1], tv[0][1] if tv else 0.0))
         if half < 0:
             continue
-        along = float(rng.uniform(-half, half)) * float(rng.uniform(0.0, 0.7))
+        along = float(rng.uniform(-half, half))  # off-centre lounges leave room for a dining area
         boxes, names = [], []
         tv_depth = tv[0][0] if tv else 0.0
         if tv:
             boxes.append(p.wall_box(k, along, tv[0], p.wall_gap()))
             names.append("tv_stand")
-        dist = float(rng.uniform(2.0, 3.6))  # TV front to sofa front
+        dist = float(rng.uniform(1.9, 3.2))  # TV front to sofa front
         sofa_front = 0.03 + tv_depth + dist
         sofa_back = sofa_front + s_size[0]
         if sofa_back > room_depth - 0.01:
@@ -104,7 +104,7 @@ def layout_livingroom(p: Placer) -> None:
     """Fill ``p`` with a living room (see the module docstring)."""
     rng = p.rng
     sofa = lounge(p)
-    armchairs(p, sofa, int(rng.choice([0, 1, 2], p=[0.45, 0.3, 0.25])))
+    armchairs(p, sofa, int(rng.choice([0, 1, 2], p=[0.35, 0.35, 0.3])))
     if rng.random() < 0.55:
         cls = p.choose_class({"corner_side_table": 1.0, "round_end_table": 1.0})
         if cls:
@@ -117,7 +117,7 @@ def layout_livingroom(p: Placer) -> None:
         cls = p.choose_class({"pendant_lamp": 1.0, "ceiling_lamp": 2.0})
         if cls:
             p.place_anywhere(cls, cls, z_top=p.ceiling, free_yaw=True)
-    if rng.random() < 0.7 and p.room_left() > 2:
+    if rng.random() < 0.9 and p.room_left() > 2:  # most 3D-FRONT living rooms are living-dining rooms
         dining_set(p, spread=1.0, pendant_prob=0.6)
     if rng.random() < 0.1 and p.available(["sofa"]):
         p.place_on_wall("sofa", "sofa")
@@ -138,7 +138,7 @@ def layout_livingroom(p: Placer) -> None:
         cls = p.choose_class({"corner_side_table": 1.0, "round_end_table": 1.0})
         if cls:
             p.place_anywhere(cls, "side_table")
-    if rng.random() < 0.3:
+    if rng.random() < 0.5:
         cls = p.choose_class({"lounge_chair": 1.0, "stool": 1.0, "chair": 1.0})
         if cls:
             p.place_anywhere(cls, "stool" if cls == "stool" else "armchair", free_yaw=True)
