@@ -15,6 +15,7 @@ COMMAND_MODULES = [
     "teleop_sim.world.command",
     "teleop_sim.evaluate",
     "teleop_sim.report",
+    "teleop_sim.run",
     "teleop_sim.record",
 ]
 

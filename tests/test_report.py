@@ -52,6 +52,8 @@ def test_tables_from_results(results):
     assert list(mn.index) == [0, 20, 40]
     assert mn.loc[40, "F-score"] == pytest.approx(3 / 5)  # floor(0.4 * 5) = 2 of 5 objects removed
     assert mn.loc[40, "F_i/F_0"] == pytest.approx(3 / 5) and mn.loc[40, "CD_0/CD_i"] < 0.1
+    counts = tables.noise_counts(t["sessions"]).set_index("noise")
+    assert counts.loc["missing nodes", "40 %"] == "2/5" and counts.loc["missing edges", "20 %"] == "0/4"
     link = tables.link_table(t["sessions"], __import__("teleop_sim.evaluate.sweep", fromlist=["x"]).load_units(results))
     raw = link[link["stream"] == "rgbd_raw"].set_index("link")
     assert raw.loc["lte", "latency p50 ms"] == pytest.approx(250.0) and raw.loc["lte", "lost %"] == 10.0

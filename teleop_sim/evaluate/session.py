@@ -88,10 +88,26 @@ class SessionData:
 
     @property
     def link(self) -> str:
-        link = self.config.get("link", "unknown")
-        if isinstance(link, dict):
-            return str(link.get("name") or link.get("kind") or "unknown")
+        """Short link label: ``ideal``, the trace name, or ``netem-<rate>mbps-<delay>ms[-<loss>]``."""
+        return link_label(self.config.get("link", "unknown"))
+
+
+def link_label(link) -> str:
+    """Short label of a recorded link config (a ``LinkConfig.to_dict()`` or a string)."""
+    if not isinstance(link, dict):
         return str(link)
+    model = str(link.get("model") or link.get("name") or "unknown")
+    if model == "trace":
+        label = Path(str(link.get("trace") or "trace")).name
+    elif model == "netem":
+        label = f"netem-{float(link.get('rate_mbps', 0)):g}mbps-{float(link.get('delay_ms', 0)):g}ms"
+        if link.get("loss", "none") != "none":
+            label += f"-{link['loss']}{float(link.get('loss_rate', 0)):g}"
+    else:
+        label = model
+    if link.get("transport", "unreliable") == "reliable":
+        label += "-reliable"
+    return label
 
 
 def _get(obj: Any, *names, default=None):

@@ -241,8 +241,14 @@ def run_unit(spec: UnitSpec) -> dict:
         session, warns = _session_for(spec)
         assets = resolve_assets(spec.assets_dir, session.config)
         factory = spec.method_factory or default_method_factory
-        generator = factory(spec.method, assets=assets, checkpoint_dir=spec.checkpoint_dir,
-                            category=session.room_type)
+        try:
+            generator = factory(spec.method, assets=assets, checkpoint_dir=spec.checkpoint_dir,
+                                category=session.room_type)
+        except (EvaluationError, KeyboardInterrupt):
+            raise
+        except Exception as e:  # noqa: BLE001 - a missing or bad checkpoint fails this unit only
+            raise EvaluationError(f"cannot build method {spec.method!r} for {session.room_type}: "
+                                  f"{type(e).__name__}: {e}") from e
         ev = spec.eval
         if spec.foxglove and not ev.keep_trace:
             ev = EvalConfig(**{**asdict(ev), "keep_trace": True})

@@ -37,7 +37,7 @@ def _section(title: str, body: str, note: str = "") -> str:
 
 
 def build_report(results_dir: str | os.PathLike, name: str, reports_root: str | os.PathLike = "reports",
-                 n_scenes: int = 3, noise_method: str = "incremental3d") -> Path:
+                 n_scenes: int = 3, noise_method: str = "incremental3d", link: str | None = None) -> Path:
     """Build the report; returns the path of its README.md.
 
     Args:
@@ -46,6 +46,8 @@ def build_report(results_dir: str | os.PathLike, name: str, reports_root: str | 
         reports_root: parent directory of reports.
         n_scenes: number of rooms drawn from above (ground truth beside each method).
         noise_method: the method whose noise sweep fills Table 5 (falls back to any swept method).
+        link: restrict Tables 1-5 and the pictures to sessions over this link (the link table
+            always covers every link); default: ``default_link`` of ``run.json``, else all links.
     """
     if not name or "/" in name or name.startswith("."):
         raise ValueError(f"report name must be a plain directory name, got {name!r}")
@@ -58,6 +60,13 @@ def build_report(results_dir: str | os.PathLike, name: str, reports_root: str | 
     out = Path(reports_root) / name
     out.mkdir(parents=True, exist_ok=True)
     machine = summary.get("machine") or machine_info()
+    all_sessions = sessions
+    link = link or run.get("default_link")
+    if link is not None and link in set(sessions["link"]):
+        sessions, objects = sessions[sessions["link"] == link], objects[objects["link"] == link]
+        updates = updates[updates["link"] == link]
+    else:
+        link = None
     clean = sessions[sessions["noise"] == "none"]
 
     parts = [f"# Report `{name}`\n"]
@@ -65,7 +74,9 @@ def build_report(results_dir: str | os.PathLike, name: str, reports_root: str | 
         f"Generated {_dt.datetime.now(_dt.timezone.utc).strftime('%Y-%m-%d %H:%M UTC')} from `{results_dir}` "
         f"({len(units)} evaluation units: {clean['session'].nunique()} sessions x "
         f"{clean['method'].nunique()} methods noise-free, {int((sessions['noise'] != 'none').sum())} noisy units). "
-        "Every table below is computed from those results files.\n")
+        "Every table below is computed from those results files"
+        + (f"; Tables 1-5 and the pictures use the sessions over the default link `{link}`, the link "
+           "table every link.\n" if link else ".\n"))
     if run:
         parts.append(f"**The job (`teleop-sim run{' --quick' if run.get('quick') else ''}`) took "
                      f"{run.get('elapsed_s', float('nan')):.0f} s** wall time on this machine "
@@ -101,12 +112,15 @@ def build_report(results_dir: str | os.PathLike, name: str, reports_root: str | 
         body = (f"Method: {tables.label(nm)}, {n_sess} sessions. Chamfer distance (m):\n\n"
                 + tables.markdown(tables.noise_wide(long, "CD m"), 3) + "\n\nF-score:\n\n"
                 + tables.markdown(tables.noise_wide(long, "F-score"), 3)
+                + "\n\nItems corrupted (nodes or edges, summed over the sessions; floor(p N) per session, so "
+                  "a room with N items sees none below p = 1/N):\n\n"
+                + tables.markdown(tables.noise_counts(sessions, nm))
                 + "\n\n![noise robustness](noise_robustness.png)\n\n"
                   "CD_0/CD_i and F_i/F_0 as in the paper's Figure 5 (1 = unaffected).")
     parts.append(_section("Table 5: noise robustness", body,
                           "Noise injected on load (Appendix A.2): exactly floor(p N) nodes or edges of each session."))
 
-    lt = tables.link_table(sessions, units)
+    lt = tables.link_table(all_sessions, units)
     parts.append(_section("Link comparison", tables.markdown(lt, 1),
                           "Scene-graph updates against raw RGB-D and point-cloud streaming over the very same links "
                           "(the comparison streams are recorded in each log on a copy of the link). "
@@ -131,6 +145,9 @@ def build_report(results_dir: str | os.PathLike, name: str, reports_root: str | 
                           f"ours on {machine.get('cpu')} (CPU) with synthetic procedural rooms. They are not a "
                           f"like-for-like comparison. {PAPER_NOTES}"))
     parts.append(_section("Provenance", _provenance(units, summary, run, machine)))
+    if run.get("skipped_methods"):
+        parts.append(_section("Methods not evaluated", "\n".join(
+            f"- {m}: {why}" for m, why in run["skipped_methods"].items())))
     if summary.get("warnings") or summary.get("failed"):
         notes = [f"- warning: {w}" for w in summary.get("warnings", [])]
         notes += [f"- failed unit {k}: {v}" for k, v in summary.get("failed", {}).items()]

@@ -57,6 +57,8 @@ def markdown(df: pd.DataFrame, digits: int = 3, index: bool = False, col_digits:
     """
     if index:
         df = df.reset_index()
+    if df.empty:
+        return ""
     cols = [str(c) for c in df.columns]
     per = [next((d for suf, d in (col_digits or {}).items() if c.endswith(suf)), digits) for c in cols]
     lines = ["| " + " | ".join(cols) + " |", "|" + "|".join("---" for _ in cols) + "|"]
@@ -151,6 +153,24 @@ def noise_table(objects: pd.DataFrame, method: str = "incremental3d") -> pd.Data
             cd, f = g["cd"].mean(), g["fscore"].mean()
             rows.append({"noise": NOISE_LABELS[kind], "rate %": int(round(r * 100)), "CD m": cd, "F-score": f,
                          "CD_0/CD_i": cd0 / cd if cd > 0 else math.nan, "F_i/F_0": f / f0 if f0 > 0 else math.nan})
+    return pd.DataFrame(rows)
+
+
+def noise_counts(sessions: pd.DataFrame, method: str = "incremental3d") -> pd.DataFrame:
+    """Items actually corrupted per noise kind and rate: sum of floor(p N) over sessions / sum of N.
+
+    With N nodes in a room, floor(p N) is 0 for p < 1 / N: small rooms see no corruption at low rates.
+    """
+    s = sessions[(sessions["method"] == method) & (sessions["noise"] != "none")]
+    if s.empty:
+        return pd.DataFrame()
+    rows = []
+    for kind in NOISE_TYPES:
+        row = {"noise": NOISE_LABELS[kind]}
+        for r in sorted(s[s["noise_kind"] == kind]["noise_rate"].unique()):
+            g = s[(s["noise_kind"] == kind) & np.isclose(s["noise_rate"], r)]
+            row[f"{int(round(r * 100))} %"] = f"{int(g['noise_corrupted'].sum())}/{int(g['noise_items'].sum())}"
+        rows.append(row)
     return pd.DataFrame(rows)
 
 

@@ -1,0 +1,62 @@
+"""The whole job, tiny: `teleop-sim run --quick` end to end (world, record, evaluate, report)."""
+
+import json
+from pathlib import Path
+
+import pytest
+
+from teleop_sim.cli import main as cli_main
+from teleop_sim.run import LINKS, RunConfig, run_job
+
+REPO = Path(__file__).resolve().parents[1]
+
+
+@pytest.fixture(scope="module")
+def quick(tmp_path_factory):
+    root = tmp_path_factory.mktemp("run")
+    cfg = RunConfig.quick_config(work_dir=str(root / "work"), reports_root=str(root / "reports"),
+                                 checkpoint_dir=str(REPO / "checkpoints"), workers=2)
+    return cfg, run_job(cfg, progress=False)
+
+
+def test_quick_run_writes_logs_results_and_report(quick):
+    cfg, record = quick
+    work = Path(cfg.work_dir)
+    assert len(list((work / "logs").glob("*.mcap"))) == 3  # 2 rooms on the default link + 1 on wifi
+    assert "passthrough" in record["methods"] and not record["failed_units"]
+    assert set(record["stages_s"]) == {"world", "record", "evaluate", "evaluate_links", "noise_sweep", "report"}
+    run = json.loads((work / "results" / "run.json").read_text())
+    assert run["elapsed_s"] == record["elapsed_s"] and run["default_link"] == "verizon-lte-up"
+    units = list((work / "results" / "units").iterdir())
+    # 2 sessions x methods, 1 extra-link session x its methods, 1 session x 4 kinds x 2 rates
+    n_other = len([m for m in cfg.other_link_methods if m in record["methods"]])
+    assert len(units) == 2 * len(record["methods"]) + n_other + 8
+    text = Path(record["report"]).read_text()
+    for title in ("Table 1", "Table 2", "Table 3", "Table 5", "Link comparison", "Provenance"):
+        assert f"## {title}" in text
+    assert "verizon-lte-up" in text and "rgbd_raw" in text and "took" in text
+    for m in record["skipped_methods"]:
+        assert f"- {m}: no checkpoint" in text
+
+
+def test_second_run_resumes(quick):
+    cfg, first = quick
+    again = run_job(cfg, progress=False)
+    assert again["stages_s"]["record"] < first["stages_s"]["record"] + 0.5  # nothing re-recorded
+    assert again["stages_s"]["evaluate"] < 1.0
+
+
+def test_run_config_errors():
+    with pytest.raises(ValueError, match="unknown link 'lora'; expected one of: ideal, verizon-lte-up"):
+        RunConfig(link="lora")
+    with pytest.raises(ValueError, match="unknown category 'kitchen'"):
+        RunConfig(categories=("kitchen",))
+    with pytest.raises(ValueError, match=r"noise_sessions \(3\) must be <= sessions_per_category \(2\)"):
+        RunConfig(sessions_per_category=2, noise_sessions=3)
+    assert "verizon-lte-up" in LINKS
+
+
+def test_cli_run_help(capsys):
+    with pytest.raises(SystemExit):
+        cli_main(["run", "--help"])
+    assert "--quick" in capsys.readouterr().out
