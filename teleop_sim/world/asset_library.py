@@ -31,24 +31,28 @@ import trimesh
 from inc3d.assets import AssetDatabase, AssetRecord, normalise_to_unit_box
 from inc3d.shape_features import compute_shape_feature
 from inc3d.vocab import FINE_TO_COARSE
-from teleop_sim.world.meshes import Family, beds, lighting, seating, storage, tables
+from teleop_sim.world.meshes import Family, beds, lighting, seating, shelving, storage, tables
 
 #: Fine classes the synthetic world places; each has a family of at least 8 shapes.
 WORLD_CLASSES: tuple[str, ...] = (
     "double_bed", "single_bed", "nightstand", "wardrobe", "desk", "chair", "lamp", "pendant_lamp",
     "sofa", "armchair", "coffee_table", "corner_side_table", "tv_stand", "bookshelf", "shelf",
     "cabinet", "dining_table", "dining_chair", "stool",
+    # further SG-FRONT classes the room layouts place when the library has them
+    "kids_bed", "ceiling_lamp", "wine_cabinet", "console_table", "dressing_table", "dressing_chair",
+    "round_end_table",
 )
 
 #: Number of distinct style ids and material ids.
 N_STYLES = 6
 N_MATERIALS = 8
 
-#: Assets per class built by default.
-DEFAULT_PER_CLASS = 10
+#: Assets per class built by default: None = one per structural variant of the class's family
+#: (8 to 10), so that every default asset has a structure of its own.
+DEFAULT_PER_CLASS: int | None = None
 
 FAMILIES: dict[str, Family] = {}
-for _module in (beds, seating, tables, storage, lighting):
+for _module in (beds, seating, tables, storage, shelving, lighting):
     FAMILIES.update(_module.FAMILIES)
 
 _missing = [c for c in WORLD_CLASSES if c not in FAMILIES]
@@ -98,20 +102,21 @@ def asset_tags(cls: str, index: int, seed: int = 0) -> tuple[int, int]:
     return int(rng.integers(N_STYLES)), int(rng.integers(N_MATERIALS))
 
 
-def build_asset_database(seed: int = 0, per_class: int = DEFAULT_PER_CLASS,
+def build_asset_database(seed: int = 0, per_class: int | None = DEFAULT_PER_CLASS,
                          classes: Iterable[str] | None = None) -> AssetDatabase:
     """Build the procedural asset library.
 
     Args:
         seed: library seed; the same seed gives the same records and mesh bytes.
-        per_class: assets per class (>= 1; at least 8 gives every variant of the families
-            that have 8 or more a shape of its own).
+        per_class: assets per class (>= 1), or None for one per variant of each family (every
+            family has at least 8). Beyond the variant count, variants repeat with other
+            proportions (asset ``i`` is variant ``i % n_variants``).
         classes: fine classes to build; default :data:`WORLD_CLASSES`.
 
     Returns:
         An in-memory :class:`AssetDatabase` (meshes held in memory; ``save`` writes them).
     """
-    if not isinstance(per_class, (int, np.integer)) or per_class < 1:
+    if per_class is not None and (not isinstance(per_class, (int, np.integer)) or per_class < 1):
         raise AssetLibraryError(f"per_class must be an integer >= 1, got {per_class!r}")
     classes = tuple(WORLD_CLASSES if classes is None else classes)
     for cls in classes:
@@ -120,7 +125,8 @@ def build_asset_database(seed: int = 0, per_class: int = DEFAULT_PER_CLASS,
         raise AssetLibraryError(f"classes must not repeat, got {list(classes)}")
     records, meshes = [], {}
     for cls in classes:
-        for i in range(int(per_class)):
+        count = len(FAMILIES[cls].variants) if per_class is None else int(per_class)
+        for i in range(count):
             unit, extents = normalise_to_unit_box(asset_mesh(cls, i, seed))
             style, material = asset_tags(cls, i, seed)
             aid = asset_id(cls, i)

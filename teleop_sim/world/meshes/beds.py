@@ -1,4 +1,4 @@
-"""Beds: double_bed and single_bed (front = foot end at +x, headboard at -x)."""
+"""Beds: double_bed, single_bed and kids_bed (front = foot end at +x, headboard at -x)."""
 
 from __future__ import annotations
 
@@ -21,10 +21,11 @@ BED_VARIANTS = (
 )
 
 
-def _bed(rng: np.random.Generator, variant: int, width: tuple[float, float], n_pillows: int):
+def _bed(rng: np.random.Generator, variant: int, width: tuple[float, float], n_pillows: int,
+         depth: tuple[float, float] = (1.98, 2.2)):
     v = variant % len(BED_VARIANTS)
     w = rng.uniform(*width)
-    d = rng.uniform(1.98, 2.2)
+    d = rng.uniform(*depth)
     hw = w / 2
     parts = []
     legs = v in (0, 2, 6, 9)
@@ -129,7 +130,42 @@ def single_bed(rng: np.random.Generator, variant: int):
     return _bed(rng, variant, (0.9, 1.25), 1)
 
 
+KIDS_BED_VARIANTS = BED_VARIANTS[:4] + BED_VARIANTS[5:7] + BED_VARIANTS[8:] + (
+    "bunk bed with ladder", "low bed with side guard rails",
+)
+_KIDS_TO_BED = (0, 1, 2, 3, 5, 6, 8, 9)
+_KIDS = dict(width=(0.85, 1.05), n_pillows=1, depth=(1.6, 1.95))
+
+
+def kids_bed(rng: np.random.Generator, variant: int):
+    if variant < len(_KIDS_TO_BED):
+        return _bed(rng, _KIDS_TO_BED[variant], **_KIDS)
+    if variant == 8:  # bunk: two mattress frames on four posts, a ladder at the foot end
+        w, d = rng.uniform(*_KIDS["width"]), rng.uniform(*_KIDS["depth"])
+        hw, z2 = w / 2, rng.uniform(1.0, 1.2)
+        top = z2 + rng.uniform(0.4, 0.55)
+        parts = [block(x - 0.035, x + 0.035, y - 0.035, y + 0.035, 0.0, top)
+                 for x in (-d / 2 + 0.035, d / 2 - 0.035) for y in (-hw + 0.035, hw - 0.035)]
+        for z in (0.2, z2):
+            parts += [block(-d / 2 + 0.07, d / 2 - 0.07, -hw, hw, z, z + 0.1),
+                      block(-d / 2 + 0.08, d / 2 - 0.08, -hw + 0.02, hw - 0.02, z + 0.1, z + 0.25)]
+        parts.append(block(-d / 2 + 0.07, d / 2 - 0.07, -hw, -hw + 0.03, top - 0.2, top - 0.15))  # guard rail
+        for z in np.arange(0.35, z2, 0.28):  # ladder rungs on the open (+x) side at the foot
+            parts.append(rod([d / 2 - 0.3, hw + 0.02, z], [d / 2 - 0.05, hw + 0.02, z], 0.015, 6))
+        parts += [vcyl(d / 2 - 0.3, hw + 0.02, 0.0, z2 + 0.1, 0.02, 8)]
+        return join(parts)
+    if variant == 9:
+        m = _bed(rng, 1, **_KIDS)
+        lo, hi = m.bounds
+        top = hi[2] + rng.uniform(0.15, 0.25)
+        rails = [block(lo[0], hi[0], y0, y0 + 0.03, hi[2] - 0.1, top) for y0 in (lo[1], hi[1] - 0.03)]
+        rails += [block(lo[0], lo[0] + 0.03, lo[1], hi[1], 0.0, top + 0.1)]
+        return join([m] + rails)
+    raise ValueError(f"kids_bed variant {variant} out of range")
+
+
 FAMILIES = {
     "double_bed": Family("double_bed", BED_VARIANTS, double_bed),
     "single_bed": Family("single_bed", BED_VARIANTS, single_bed),
+    "kids_bed": Family("kids_bed", KIDS_BED_VARIANTS, kids_bed),
 }

@@ -1,4 +1,5 @@
-"""Lighting: lamp (table and floor lamps) and pendant_lamp (hung from the ceiling by a cord).
+"""Lighting: lamp (table and floor lamps), pendant_lamp (hung from the ceiling by a cord) and
+ceiling_lamp (flush or semi-flush on the ceiling).
 
 A pendant lamp's box spans from its lowest point up to the ceiling mount: the top of its
 extents is the ceiling canopy, so the world places it with its box top at the ceiling height.
@@ -169,7 +170,57 @@ def pendant_lamp(rng, v):
     return join(parts)
 
 
+CEILING_VARIANTS = (
+    "flat disc", "flush dome", "flush drum", "ring on three short stems", "square panel",
+    "semi-flush bowl on a short rod", "spot bar: three cylinders on a plate", "sputnik: sphere with radiating rods",
+)
+
+
+def ceiling_lamp(rng, v):
+    """Flush and semi-flush lights; built hanging down from the ceiling plane at z = top."""
+    r = rng.uniform(0.15, 0.4)
+    h = rng.uniform(0.06, 0.15)
+    if v == 0:
+        parts = [disc(0, 0, 0.0, 0.03, r * 0.5, sections=16), disc(0, 0, -h * 0.5, 0.0, r, sections=32)]
+    elif v == 1:
+        parts = [disc(0, 0, 0.0, 0.02, r * 0.9, sections=32), dome(0, 0, 0.0, r, h * 1.5, downward=False)]
+    elif v == 2:
+        parts = [frustum(0, 0, -h * 1.5, 0.0, r, r, 32, cap_bottom=True, cap_top=True)]
+    elif v == 3:
+        n = 16
+        z = -rng.uniform(0.1, 0.25)
+        ring = [(r * np.cos(2 * np.pi * k / n), r * np.sin(2 * np.pi * k / n), z) for k in range(n)]
+        parts = [rod(ring[k], ring[(k + 1) % n], 0.025, 6) for k in range(n)]
+        parts += [rod(ring[k], [ring[k][0] * 0.3, ring[k][1] * 0.3, 0.0], 0.006, 4) for k in (0, 5, 10)]
+        parts.append(disc(0, 0, -0.02, 0.0, 0.08, sections=16))
+    elif v == 4:
+        a = r * rng.uniform(1.2, 1.8)
+        parts = [block(-a / 2, a / 2, -a / 2, a / 2, -0.05, 0.0), block(-a / 2 + 0.02, a / 2 - 0.02, -a / 2 + 0.02, a / 2 - 0.02, -0.06, -0.05)]
+    elif v == 5:
+        drop = rng.uniform(0.15, 0.3)
+        parts = [disc(0, 0, -0.03, 0.0, 0.08, sections=16), vcyl(0, 0, -drop, -0.03, 0.01, 8),
+                 dome(0, 0, -drop, r, h * 1.5, downward=False)]
+    elif v == 6:
+        length = rng.uniform(0.5, 0.9)
+        parts = [block(-0.05, 0.05, -length / 2, length / 2, -0.03, 0.0)]
+        for y in (-length / 3, 0.0, length / 3):
+            parts += [vcyl(0, y, -0.06, -0.03, 0.012, 6), vcyl(0.03, y, -0.18, -0.06, 0.04, 12)]
+    elif v == 7:
+        drop = rng.uniform(0.2, 0.35)
+        parts = [disc(0, 0, -0.03, 0.0, 0.07, sections=16), vcyl(0, 0, -drop, -0.03, 0.012, 8), sphere([0, 0, -drop], 0.06, 1)]
+        for k in range(12):
+            phi, th = np.arccos(1 - 2 * (k + 0.5) / 12), np.pi * (1 + 5 ** 0.5) * k
+            tip = np.array([np.sin(phi) * np.cos(th), np.sin(phi) * np.sin(th), np.cos(phi)]) * r
+            tip[2] = min(tip[2], drop - 0.05)
+            parts += [rod([0, 0, -drop], [tip[0], tip[1], -drop + tip[2]], 0.006, 4),
+                      sphere([tip[0], tip[1], -drop + tip[2]], 0.025, 1)]
+    else:
+        raise ValueError(f"ceiling_lamp variant {v} out of range")
+    return join(parts)
+
+
 FAMILIES = {
     "lamp": Family("lamp", LAMP_VARIANTS, lamp),
     "pendant_lamp": Family("pendant_lamp", PENDANT_VARIANTS, pendant_lamp),
+    "ceiling_lamp": Family("ceiling_lamp", CEILING_VARIANTS, ceiling_lamp),
 }

@@ -1,4 +1,4 @@
-"""Seating: chair, dining_chair, stool, armchair, sofa (front = the sitter's side, +x)."""
+"""Seating: chair, dining_chair, stool, dressing_chair, armchair, sofa (front = the sitter's side, +x)."""
 
 from __future__ import annotations
 
@@ -146,6 +146,13 @@ STOOL_SPECS = (
 )
 
 
+DRESSING_CHAIR_SPECS = (
+    ("low", "round", False, True), ("curved", "tapered", False, False), ("none", "drum", False, True),
+    ("solid", "splayed", False, False), ("low", "cross", False, False), ("frame", "square", False, False),
+    ("none", "three", False, True), ("curved", "pedestal", False, True),
+)
+
+
 def _describe(spec) -> str:
     back, base, arms, round_seat = spec
     words = [f"{'round' if round_seat else 'square'} seat", f"{back} back" if back != "none" else "no back",
@@ -165,6 +172,10 @@ def stool(rng, variant):
     tall = variant in (2, 9)
     seat = (0.65, 0.8) if tall else (0.42, 0.52)
     return _chair(rng, STOOL_SPECS[variant], ((0.34, 0.44), (0.34, 0.44), seat, seat))
+
+
+def dressing_chair(rng, variant):
+    return _chair(rng, DRESSING_CHAIR_SPECS[variant], ((0.4, 0.5), (0.4, 0.5), (0.7, 0.85), (0.44, 0.48)))
 
 
 # -- sofas and armchairs ----------------------------------------------------------------------
@@ -284,7 +295,7 @@ def armchair(rng, variant):
         runners = [rod([lo[0], y, 0.02], [hi[0], y, 0.02], 0.02) for y in (lo[1] + 0.05, hi[1] - 0.05)]
         return join([m] + runners)
     if variant == 7:
-        return _sofa(rng, 1, "block", "plinth", back="low", seat_w=(0.55, 0.62), depth=(0.85, 0.95), height=(0.72, 0.8))
+        return _sofa(rng, 1, "block", "plinth", back="low", seat_w=(0.55, 0.62), depth=(0.85, 0.95), height=(0.9, 1.0))
     if variant == 8:
         d, w, h = rng.uniform(0.8, 0.95), rng.uniform(0.62, 0.75), rng.uniform(0.85, 1.0)
         sh = rng.uniform(0.35, 0.42)
@@ -313,6 +324,7 @@ FAMILIES = {
     "chair": Family("chair", tuple(_describe(s) for s in CHAIR_SPECS), chair),
     "dining_chair": Family("dining_chair", tuple(_describe(s) for s in DINING_SPECS), dining_chair),
     "stool": Family("stool", tuple(_describe(s) for s in STOOL_SPECS), stool),
+    "dressing_chair": Family("dressing_chair", tuple(_describe(s) for s in DRESSING_CHAIR_SPECS), dressing_chair),
     "armchair": Family("armchair", ARMCHAIR_VARIANTS, armchair),
     "sofa": Family("sofa", tuple(
         f"{s[0]} seat{'s' if s[0] > 1 else ''}, {s[1]} arms, {s[2]}, "

@@ -1,4 +1,4 @@
-"""Storage: nightstand, wardrobe, tv_stand, bookshelf, shelf, cabinet (front = doors/openings, +x).
+"""Storage: nightstand, wardrobe, tv_stand, cabinet (front = doors/openings, +x).
 
 Closed storage is a carcass block with door and drawer panels standing 15 mm proud of its front
 face, each with a handle; open storage is a shell of panels (sides, top, bottom, optional back)
@@ -16,7 +16,7 @@ PANEL = 0.018  # panel thickness of open units (m)
 PROUD = 0.015  # how far doors and drawers stand out of a carcass front (m)
 
 
-def _base(kind: str, d: float, w: float, rng) -> tuple[list, float]:
+def carcass_base(kind: str, d: float, w: float, rng) -> tuple[list, float]:
     """(parts, z where the body starts) for a base under a d x w body."""
     if kind == "none":
         return [], 0.0
@@ -37,7 +37,7 @@ def _base(kind: str, d: float, w: float, rng) -> tuple[list, float]:
     raise ValueError(f"unknown storage base {kind!r}")
 
 
-def _front(d: float, y0: float, y1: float, z0: float, z1: float, cols: int, rows: int, kind: str,
+def front_panels(d: float, y0: float, y1: float, z0: float, z1: float, cols: int, rows: int, kind: str,
            proud: float = PROUD) -> list:
     """Door or drawer panels covering the front face x = d/2 over [y0, y1] x [z0, z1]."""
     out = []
@@ -61,7 +61,7 @@ def _front(d: float, y0: float, y1: float, z0: float, z1: float, cols: int, rows
     return out
 
 
-def _open_unit(d: float, y0: float, y1: float, z0: float, z1: float, shelves: int, back: bool, rng,
+def open_unit(d: float, y0: float, y1: float, z0: float, z1: float, shelves: int, back: bool, rng,
                cols: int = 1, books: bool = False, top: bool = True) -> list:
     """An open shell over [y0, y1] x [z0, z1] (full depth d) with ``shelves`` compartments per column."""
     x0, x1 = -d / 2, d / 2
@@ -90,10 +90,10 @@ def _open_unit(d: float, y0: float, y1: float, z0: float, z1: float, shelves: in
     return out
 
 
-def _closed(d, w, h, base, cols, rows, kind, rng, extra=()):
-    parts, zb = _base(base, d, w, rng)
+def closed_unit(d, w, h, base, cols, rows, kind, rng, extra=()):
+    parts, zb = carcass_base(base, d, w, rng)
     parts.append(block(-d / 2, d / 2, -w / 2, w / 2, zb, h))
-    parts += _front(d, -w / 2, w / 2, zb, h - (0.0 if "cornice" not in extra else 0.08), cols, rows, kind)
+    parts += front_panels(d, -w / 2, w / 2, zb, h - (0.0 if "cornice" not in extra else 0.08), cols, rows, kind)
     if "cornice" in extra:
         parts.append(block(-d / 2, d / 2 + 0.04, -w / 2 - 0.03, w / 2 + 0.03, h - 0.08, h))
     return parts
@@ -112,39 +112,39 @@ NIGHTSTAND_VARIANTS = (
 def nightstand(rng, v):
     d, w, h = rng.uniform(0.35, 0.5), rng.uniform(0.4, 0.6), rng.uniform(0.45, 0.65)
     if v == 0:
-        parts = _closed(d, w, h, "plinth", 1, 2, "drawer", rng)
+        parts = closed_unit(d, w, h, "plinth", 1, 2, "drawer", rng)
     elif v == 1:
-        parts = _closed(d, w, h, "tapered", 1, 3, "drawer", rng)
+        parts = closed_unit(d, w, h, "tapered", 1, 3, "drawer", rng)
     elif v == 2:
-        parts, zb = _base("legs", d, w, rng)
+        parts, zb = carcass_base("legs", d, w, rng)
         zm = zb + (h - zb) * 0.55
-        parts += _open_unit(d, -w / 2, w / 2, zb, zm, 1, True, rng)
-        parts += [block(-d / 2, d / 2, -w / 2, w / 2, zm, h)] + _front(d, -w / 2, w / 2, zm, h, 1, 1, "drawer")
+        parts += open_unit(d, -w / 2, w / 2, zb, zm, 1, True, rng)
+        parts += [block(-d / 2, d / 2, -w / 2, w / 2, zm, h)] + front_panels(d, -w / 2, w / 2, zm, h, 1, 1, "drawer")
     elif v == 3:
-        parts, zb = _base("plinth", d, w, rng)
+        parts, zb = carcass_base("plinth", d, w, rng)
         zm = zb + (h - zb) * 0.7
         parts += [block(-d / 2, d / 2, -w / 2, w / 2, zb, h)]
-        parts += _front(d, -w / 2, w / 2, zb, zm, 1, 1, "door") + _front(d, -w / 2, w / 2, zm, h, 1, 1, "drawer")
+        parts += front_panels(d, -w / 2, w / 2, zb, zm, 1, 1, "door") + front_panels(d, -w / 2, w / 2, zm, h, 1, 1, "drawer")
     elif v == 4:
-        parts, zb = _base("round", d, w, rng)
-        parts += _open_unit(d, -w / 2, w / 2, zb, h, 2, True, rng)
+        parts, zb = carcass_base("round", d, w, rng)
+        parts += open_unit(d, -w / 2, w / 2, zb, h, 2, True, rng)
     elif v == 5:
         r = min(d, w) / 2
         parts = [disc(0, 0, 0.0, h - 0.03, r * 0.9, sections=28), disc(0, 0, h - 0.03, h, r, sections=28)]
     elif v == 6:
         zl = h * rng.uniform(0.45, 0.55)
         parts = legs4(-d / 2, d / 2, -w / 2, w / 2, 0.0, zl, 0.03, "round", 0.02)
-        parts += [block(-d / 2, d / 2, -w / 2, w / 2, zl, h)] + _front(d, -w / 2, w / 2, zl, h, 1, 1, "drawer")
+        parts += [block(-d / 2, d / 2, -w / 2, w / 2, zl, h)] + front_panels(d, -w / 2, w / 2, zl, h, 1, 1, "drawer")
         parts.append(block(-d / 2 + 0.03, d / 2 - 0.03, -w / 2 + 0.03, w / 2 - 0.03, 0.08, 0.1))
     elif v == 7:
-        parts = _closed(d, w, h, "sled", 1, 2, "drawer", rng)
+        parts = closed_unit(d, w, h, "sled", 1, 2, "drawer", rng)
     elif v == 8:
-        parts = _open_unit(d, -w / 2, w / 2, 0.0, h, 1, True, rng)
+        parts = open_unit(d, -w / 2, w / 2, 0.0, h, 1, True, rng)
     elif v == 9:
-        parts, zb = _base("plinth", d, w, rng)
+        parts, zb = carcass_base("plinth", d, w, rng)
         zm = zb + (h - zb) * 0.35
-        parts += _open_unit(d, -w / 2, w / 2, zb, zm, 1, True, rng, top=False)
-        parts += [block(-d / 2, d / 2, -w / 2, w / 2, zm, h)] + _front(d, -w / 2, w / 2, zm, h, 1, 2, "drawer")
+        parts += open_unit(d, -w / 2, w / 2, zb, zm, 1, True, rng, top=False)
+        parts += [block(-d / 2, d / 2, -w / 2, w / 2, zm, h)] + front_panels(d, -w / 2, w / 2, zm, h, 1, 2, "drawer")
     else:
         raise ValueError(f"nightstand variant {v} out of range")
     return join(parts)
@@ -169,47 +169,47 @@ def wardrobe(rng, v):
         w += rng.uniform(0.35, 0.5)
     base = "legs" if v in (2, 3, 6, 9) else "plinth"
     if v == 0:
-        parts, zb = _base(base, d, w, rng)
+        parts, zb = carcass_base(base, d, w, rng)
         zm = h - rng.uniform(0.3, 0.45)
-        parts += [block(-d / 2, d / 2, -w / 2, w / 2, zb, zm)] + _front(d, -w / 2, w / 2, zb, zm, 1, 1, "door")
-        parts += _open_unit(d, -w / 2, w / 2, zm, h, 1, True, rng)
+        parts += [block(-d / 2, d / 2, -w / 2, w / 2, zb, zm)] + front_panels(d, -w / 2, w / 2, zb, zm, 1, 1, "door")
+        parts += open_unit(d, -w / 2, w / 2, zm, h, 1, True, rng)
     elif v in (1, 2):
-        parts = _closed(d, w, h, base, doors, 1, "door", rng)
+        parts = closed_unit(d, w, h, base, doors, 1, "door", rng)
     elif v == 3:
-        parts, zb = _base(base, d, w, rng)
+        parts, zb = carcass_base(base, d, w, rng)
         zm = zb + rng.uniform(0.3, 0.45)
-        parts += _open_unit(d, -w / 2, w / 2, zb, zm, 2, True, rng, top=False)
-        parts += [block(-d / 2, d / 2, -w / 2, w / 2, zm, h)] + _front(d, -w / 2, w / 2, zm, h, doors, 1, "door")
+        parts += open_unit(d, -w / 2, w / 2, zb, zm, 2, True, rng, top=False)
+        parts += [block(-d / 2, d / 2, -w / 2, w / 2, zm, h)] + front_panels(d, -w / 2, w / 2, zm, h, doors, 1, "door")
     elif v == 4:  # main body along y plus a wing coming forward (+x) on the left (+y) end
-        parts, zb = _base(base, d, w, rng)
+        parts, zb = carcass_base(base, d, w, rng)
         wing = rng.uniform(0.5, 0.8)
-        parts += [block(-d / 2, d / 2, -w / 2, w / 2, zb, h)] + _front(d, -w / 2, w / 2 - d, zb, h, 2, 1, "door")
+        parts += [block(-d / 2, d / 2, -w / 2, w / 2, zb, h)] + front_panels(d, -w / 2, w / 2 - d, zb, h, 2, 1, "door")
         parts += [block(d / 2, d / 2 + wing, w / 2 - d, w / 2, 0.0, h)]
         door = block(d / 2 + 0.05, d / 2 + wing - 0.01, w / 2 - d - PROUD, w / 2 - d, zb + 0.01, h - 0.01)
         parts.append(door)
     elif v == 5:
-        parts, zb = _base(base, d, w, rng)
+        parts, zb = carcass_base(base, d, w, rng)
         ye = -w / 2 + rng.uniform(0.25, 0.35)  # open end shelves on the right (-y)
         parts += [block(-d / 2, d / 2, ye, w / 2, zb, h),
                   block(d / 2, d / 2 + 0.02, ye + 0.01, (ye + w / 2) / 2 + 0.05, zb + 0.01, h - 0.01),
                   block(d / 2 + 0.02, d / 2 + 0.04, (ye + w / 2) / 2 - 0.05, w / 2 - 0.01, zb + 0.01, h - 0.01),
                   block(d / 2, d / 2 + 0.05, ye, w / 2, h - 0.06, h)]
-        parts += _open_unit(d, -w / 2, ye, zb, h, int(rng.integers(4, 7)), True, rng)
+        parts += open_unit(d, -w / 2, ye, zb, h, int(rng.integers(4, 7)), True, rng)
     elif v == 6:
-        parts = _closed(d, w, h, base, doors, 1, "door", rng, extra=("cornice",))
+        parts = closed_unit(d, w, h, base, doors, 1, "door", rng, extra=("cornice",))
     elif v == 7:
-        parts, zb = _base(base, d, w, rng)
+        parts, zb = carcass_base(base, d, w, rng)
         a, b = -w / 2 + w / 3, w / 2 - w / 3
         parts += [block(-d / 2, d / 2, -w / 2, a, zb, h), block(-d / 2, d / 2, b, w / 2, zb, h)]
-        parts += _front(d, -w / 2, a, zb, h, 1, 1, "door") + _front(d, b, w / 2, zb, h, 1, 1, "door")
-        parts += _open_unit(d, a, b, zb, h, 1, True, rng)
+        parts += front_panels(d, -w / 2, a, zb, h, 1, 1, "door") + front_panels(d, b, w / 2, zb, h, 1, 1, "door")
+        parts += open_unit(d, a, b, zb, h, 1, True, rng)
         zr = h - rng.uniform(0.35, 0.5)
         parts += [rod([0.0, a, zr], [0.0, b, zr], 0.012, 8), block(-d / 2, d / 2, a, b, zr + 0.12, zr + 0.14)]
     elif v == 8:
-        parts, zb = _base(base, d, w, rng)
+        parts, zb = carcass_base(base, d, w, rng)
         yo = w / 2 - rng.uniform(0.35, 0.5)  # the open column is on the left (+y)
-        parts += [block(-d / 2, d / 2, -w / 2, yo, zb, h)] + _front(d, -w / 2, yo, zb, h, doors, 1, "door")
-        parts += _open_unit(d, yo, w / 2, zb, h, int(rng.integers(4, 7)), True, rng, books=False)
+        parts += [block(-d / 2, d / 2, -w / 2, yo, zb, h)] + front_panels(d, -w / 2, yo, zb, h, doors, 1, "door")
+        parts += open_unit(d, yo, w / 2, zb, h, int(rng.integers(4, 7)), True, rng, books=False)
     elif v == 9:  # open rack: four posts, top shelf, rail under it, low shoe shelf
         r = 0.015
         parts = [vcyl(x, y, 0.0, h, r, sections=8) for x in (-d / 2 + r, d / 2 - r) for y in (-w / 2 + r, w / 2 - r)]
@@ -237,165 +237,48 @@ TV_STAND_VARIANTS = (
 def tv_stand(rng, v):
     d, w, h = rng.uniform(0.36, 0.5), rng.uniform(1.4, 2.4), rng.uniform(0.4, 0.6)
     if v == 0:
-        parts, zb = _base("plinth", d, w, rng)
+        parts, zb = carcass_base("plinth", d, w, rng)
         a, b = -w / 2 + w / 3, w / 2 - w / 3
         parts += [block(-d / 2, d / 2, -w / 2, a, zb, h), block(-d / 2, d / 2, b, w / 2, zb, h)]
-        parts += _front(d, -w / 2, a, zb, h, 1, 1, "door") + _front(d, b, w / 2, zb, h, 1, 1, "door")
-        parts += _open_unit(d, a, b, zb, h, 2, True, rng)
+        parts += front_panels(d, -w / 2, a, zb, h, 1, 1, "door") + front_panels(d, b, w / 2, zb, h, 1, 1, "door")
+        parts += open_unit(d, a, b, zb, h, 2, True, rng)
     elif v == 1:
-        parts = _closed(d, w, h, "tapered", 2, 2, "drawer", rng)
+        parts = closed_unit(d, w, h, "tapered", 2, 2, "drawer", rng)
     elif v == 2:
-        parts, zb = _base("legs", d, w, rng)
-        parts += _open_unit(d, -w / 2, w / 2, zb, h, 2, False, rng)
+        parts, zb = carcass_base("legs", d, w, rng)
+        parts += open_unit(d, -w / 2, w / 2, zb, h, 2, False, rng)
     elif v == 3:
-        parts = _closed(d, w, h, "plinth", 4, 1, "door", rng)
+        parts = closed_unit(d, w, h, "plinth", 4, 1, "door", rng)
     elif v == 4:
-        parts, zb = _base("sled", d, w, rng)
+        parts, zb = carcass_base("sled", d, w, rng)
         parts += [block(-d / 2, d / 2, -w / 2, w / 2, h - 0.04, h), block(-d / 2 + 0.02, d / 2 - 0.02, -w / 2 + 0.05, w / 2 - 0.05, zb, zb + 0.03)]
         for y in (-w / 2 + 0.03, w / 2 - 0.03):
             parts.append(block(-d / 2 + 0.02, d / 2 - 0.02, y - 0.015, y + 0.015, zb, h - 0.04))
     elif v == 5:
-        parts, zb = _base("legs", d, w, rng)
+        parts, zb = carcass_base("legs", d, w, rng)
         parts += [block(-d / 2, d / 2, -w / 2, w / 2, zb, h)]
-        parts += _front(d, -w / 2, -w / 4, zb, h, 1, 1, "door") + _front(d, -w / 4, w / 4, zb, h, 2, 1, "drawer")
-        parts += _front(d, w / 4, w / 2, zb, h, 1, 1, "door")
+        parts += front_panels(d, -w / 2, -w / 4, zb, h, 1, 1, "door") + front_panels(d, -w / 4, w / 4, zb, h, 2, 1, "drawer")
+        parts += front_panels(d, w / 4, w / 2, zb, h, 1, 1, "door")
     elif v == 6:
-        parts = _open_unit(d, -w / 2, w / 2, 0.0, h, 2, True, rng, cols=4)
+        parts = open_unit(d, -w / 2, w / 2, 0.0, h, 2, True, rng, cols=4)
     elif v == 7:
         zm = h * rng.uniform(0.45, 0.6)
         parts = legs4(-d / 2, d / 2, -w / 2, w / 2, 0.0, zm, 0.035, "square", 0.0)
-        parts += [block(-d / 2, d / 2, -w / 2, w / 2, zm, h)] + _front(d, -w / 2, w / 2, zm, h, 3, 1, "drawer")
+        parts += [block(-d / 2, d / 2, -w / 2, w / 2, zm, h)] + front_panels(d, -w / 2, w / 2, zm, h, 3, 1, "drawer")
         parts.append(block(-d / 2 + 0.03, d / 2 - 0.03, -w / 2 + 0.03, w / 2 - 0.03, 0.1, 0.125))
     elif v == 8:
-        parts, zb = _base("plinth", d, w, rng)
+        parts, zb = carcass_base("plinth", d, w, rng)
         a, b = -w / 2 + w * 0.3, w / 2 - w * 0.3
         parts += [block(-d / 2, d / 2, -w / 2, a, zb, h), block(-d / 2, d / 2, b, w / 2, zb, h)]
-        parts += _front(d, -w / 2, a, zb, h, 1, 1, "slab") + _front(d, b, w / 2, zb, h, 1, 1, "slab")
-        parts += _open_unit(d, a, b, zb, h, 1, True, rng)
+        parts += front_panels(d, -w / 2, a, zb, h, 1, 1, "slab") + front_panels(d, b, w / 2, zb, h, 1, 1, "slab")
+        parts += open_unit(d, a, b, zb, h, 1, True, rng)
     elif v == 9:
         tower_w, tower_h = rng.uniform(0.35, 0.5), rng.uniform(1.1, 1.6)
-        parts, zb = _base("plinth", d, w, rng)
-        parts += [block(-d / 2, d / 2, -w / 2, w / 2 - tower_w, zb, h)] + _front(d, -w / 2, w / 2 - tower_w, zb, h, 2, 1, "drawer")
-        parts += _open_unit(d, w / 2 - tower_w, w / 2, zb, tower_h, int(rng.integers(3, 6)), True, rng, books=True)
+        parts, zb = carcass_base("plinth", d, w, rng)
+        parts += [block(-d / 2, d / 2, -w / 2, w / 2 - tower_w, zb, h)] + front_panels(d, -w / 2, w / 2 - tower_w, zb, h, 2, 1, "drawer")
+        parts += open_unit(d, w / 2 - tower_w, w / 2, zb, tower_h, int(rng.integers(3, 6)), True, rng, books=True)
     else:
         raise ValueError(f"tv_stand variant {v} out of range")
-    return join(parts)
-
-
-# -- bookshelf and shelf ----------------------------------------------------------------------
-
-BOOKSHELF_VARIANTS = (
-    "open, four shelves, back, plinth, books", "open, five shelves, no back", "two columns of five shelves, back",
-    "doors below, three open shelves above", "leaning ladder bookshelf", "cubby grid 4 x 4",
-    "etagere: four posts and five shelves", "open, six shelves, back, books, legs",
-    "two tall doors with a cornice", "three columns with different shelf counts",
-)
-
-
-def _ladder(d, w, h, n, rng) -> list:
-    out = []
-    for y in (-w / 2 + 0.02, w / 2 - 0.02):
-        out.append(rod([d / 2 - 0.02, y, 0.0], [-d / 2 + 0.02, y, h], 0.02, 8))
-    for k in range(n):
-        z = 0.05 + k * (h - 0.15) / max(n - 1, 1)
-        x_front = d / 2 - 0.02 - (d - 0.04) * z / h
-        depth = max(0.08, x_front + d / 2 - 0.02)
-        out.append(block(x_front - depth, x_front, -w / 2 + 0.04, w / 2 - 0.04, z, z + 0.02))
-    return out
-
-
-def _etagere(d, w, h, n, r=0.012) -> list:
-    out = [vcyl(x, y, 0.0, h, r, sections=8) for x in (-d / 2 + r, d / 2 - r) for y in (-w / 2 + r, w / 2 - r)]
-    for k in range(n):
-        z = 0.03 + k * (h - 0.05) / (n - 1)
-        out.append(block(-d / 2, d / 2, -w / 2, w / 2, z, z + 0.02))
-    return out
-
-
-def bookshelf(rng, v):
-    d, w, h = rng.uniform(0.28, 0.42), rng.uniform(0.8, 2.0), rng.uniform(1.7, 2.2)
-    if v == 0:
-        parts, zb = _base("plinth", d, w, rng)
-        parts += _open_unit(d, -w / 2, w / 2, zb, h, 4, True, rng, books=True)
-    elif v == 1:
-        parts = _open_unit(d, -w / 2, w / 2, 0.0, h, 5, False, rng)
-    elif v == 2:
-        parts = _open_unit(d, -w / 2, w / 2, 0.0, h, 5, True, rng, cols=2)
-    elif v == 3:
-        zm = h * rng.uniform(0.3, 0.4)
-        parts = [block(-d / 2, d / 2, -w / 2, w / 2, 0.0, zm)] + _front(d, -w / 2, w / 2, 0.05, zm, 2, 1, "door")
-        parts += _open_unit(d - 0.05, -w / 2, w / 2, zm, h, 3, True, rng, books=True)
-    elif v == 4:
-        parts = _ladder(d + 0.1, w, h, int(rng.integers(4, 6)), rng)
-    elif v == 5:
-        h = min(h, w * rng.uniform(0.9, 1.2) + 0.4)
-        parts = _open_unit(d, -w / 2, w / 2, 0.0, h, 4, True, rng, cols=4)
-    elif v == 6:
-        parts = _etagere(d, w, h, 5)
-    elif v == 7:
-        parts, zb = _base("legs", d, w, rng)
-        parts += _open_unit(d, -w / 2, w / 2, zb, h, 6, True, rng, books=True)
-    elif v == 8:
-        parts = _closed(d, w, h, "plinth", 2, 1, "door", rng, extra=("cornice",))
-    elif v == 9:
-        parts = []
-        edges = np.cumsum([0.0] + list(rng.dirichlet([4, 4, 4]) * 0.5 + 1 / 6))
-        for c in range(3):
-            ya, yb = -w / 2 + edges[c] * w, -w / 2 + edges[c + 1] * w
-            parts += _open_unit(d, ya, yb, 0.0, h, int(rng.integers(2, 7)), True, rng)
-    else:
-        raise ValueError(f"bookshelf variant {v} out of range")
-    return join(parts)
-
-
-SHELF_VARIANTS = (
-    "wall shelf: two planks on brackets", "open, three shelves, no back", "open, four shelves, back",
-    "ladder shelf", "cube grid 2 x 2", "etagere: three tiers on rod posts", "door below two open shelves",
-    "three staggered floating boxes", "narrow, five shelves, cross-braced back", "round tiers on a central post",
-)
-
-
-def shelf(rng, v):
-    d, w = rng.uniform(0.25, 0.38), rng.uniform(0.4, 0.9)
-    h = rng.uniform(0.35, 0.6) if v in (0, 7) else rng.uniform(0.8, 1.9)
-    if v == 0:
-        parts = [block(-d / 2, d / 2, -w / 2, w / 2, 0.0, 0.025), block(-d / 2, d / 2, -w / 2, w / 2, h - 0.025, h)]
-        for y in (-w / 2 + 0.08, w / 2 - 0.08):
-            parts += [block(-d / 2, -d / 2 + 0.02, y - 0.01, y + 0.01, 0.0, h), rod([-d / 2, y, h * 0.6], [d / 2 - 0.03, y, h - 0.02], 0.008, 6)]
-    elif v == 1:
-        parts = _open_unit(d, -w / 2, w / 2, 0.0, h, 3, False, rng)
-    elif v == 2:
-        parts = _open_unit(d, -w / 2, w / 2, 0.0, h, 4, True, rng)
-    elif v == 3:
-        parts = _ladder(d + 0.05, w, h, int(rng.integers(3, 5)), rng)
-    elif v == 4:
-        h = min(h, w * rng.uniform(0.9, 1.1))
-        parts = _open_unit(d, -w / 2, w / 2, 0.0, h, 2, True, rng, cols=2)
-    elif v == 5:
-        parts = _etagere(d, w, h, 3, r=0.01)
-    elif v == 6:
-        zm = h * 0.4
-        parts = [block(-d / 2, d / 2, -w / 2, w / 2, 0.0, zm)] + _front(d, -w / 2, w / 2, 0.0, zm, 1, 1, "door")
-        parts += _open_unit(d, -w / 2, w / 2, zm, h, 2, False, rng)
-    elif v == 7:
-        bw = w * 0.45
-        parts = []
-        for y, z in (((-w / 2, 0.0), (w / 2 - bw, h / 3), (-w / 2 + w * 0.2, 2 * h / 3))):
-            parts += _open_unit(d, y, y + bw, z, z + h / 3 - 0.02, 1, True, rng)
-    elif v == 8:
-        w = min(w, 0.55)
-        parts = _open_unit(d, -w / 2, w / 2, 0.0, h, 5, False, rng)
-        parts += [rod([-d / 2 + 0.01, -w / 2, 0.0], [-d / 2 + 0.01, w / 2, h], 0.006, 6),
-                  rod([-d / 2 + 0.01, w / 2, 0.0], [-d / 2 + 0.01, -w / 2, h], 0.006, 6)]
-    elif v == 9:
-        r = min(d, w) / 2 * rng.uniform(1.2, 1.6)
-        parts = [vcyl(0, 0, 0.0, h, 0.02, sections=10), disc(0, 0, 0.0, 0.03, r * 0.8)]
-        n = int(rng.integers(3, 5))
-        for k in range(n):
-            z = h * (k + 1) / n - 0.02
-            parts.append(disc(0, 0, z, z + 0.02, r * (1 - 0.12 * k), sections=24))
-    else:
-        raise ValueError(f"shelf variant {v} out of range")
     return join(parts)
 
 
@@ -413,37 +296,37 @@ def cabinet(rng, v):
     w = {5: rng.uniform(0.45, 0.6), 3: rng.uniform(1.3, 1.8)}.get(v, rng.uniform(0.6, 1.3))
     h = rng.uniform(1.5, 1.95) if v in (1, 4, 5) else rng.uniform(0.75, 1.2)
     if v == 0:
-        parts = _closed(d, w, h, "plinth", 2, 1, "door", rng)
+        parts = closed_unit(d, w, h, "plinth", 2, 1, "door", rng)
     elif v == 1:
-        parts = _closed(d, w, h, "plinth", 2, 2, "door", rng, extra=("cornice",))
+        parts = closed_unit(d, w, h, "plinth", 2, 2, "door", rng, extra=("cornice",))
     elif v == 2:
-        parts = _closed(d, w, h, "legs", 2, 3, "drawer", rng)
+        parts = closed_unit(d, w, h, "legs", 2, 3, "drawer", rng)
     elif v == 3:
-        parts = _closed(d, w, h, "tapered", 3, 1, "door", rng)
+        parts = closed_unit(d, w, h, "tapered", 3, 1, "door", rng)
     elif v == 4:
-        parts, zb = _base("plinth", d, w, rng)
+        parts, zb = carcass_base("plinth", d, w, rng)
         zm = zb + (h - zb) * 0.45
-        parts += [block(-d / 2, d / 2, -w / 2, w / 2, zb, zm)] + _front(d, -w / 2, w / 2, zb, zm, 2, 1, "door")
-        parts += _open_unit(d * 0.7, -w / 2, w / 2, zm, h, 3, True, rng)
+        parts += [block(-d / 2, d / 2, -w / 2, w / 2, zb, zm)] + front_panels(d, -w / 2, w / 2, zb, zm, 2, 1, "door")
+        parts += open_unit(d * 0.7, -w / 2, w / 2, zm, h, 3, True, rng)
     elif v == 5:
-        parts = _closed(d, w, h, "round", 1, 1, "door", rng)
+        parts = closed_unit(d, w, h, "round", 1, 1, "door", rng)
     elif v == 6:
-        parts = _closed(d, w, h, "splayed", 1, 5, "drawer", rng)
+        parts = closed_unit(d, w, h, "splayed", 1, 5, "drawer", rng)
     elif v == 7:
-        parts, zb = _base("legs", d, w, rng)
+        parts, zb = carcass_base("legs", d, w, rng)
         zm = h - rng.uniform(0.15, 0.22)
         parts += [block(-d / 2, d / 2, -w / 2, w / 2, zb, h)]
-        parts += _front(d, -w / 2, w / 2, zb, zm, 2, 1, "door") + _front(d, -w / 2, w / 2, zm, h, 2, 1, "drawer")
+        parts += front_panels(d, -w / 2, w / 2, zb, zm, 2, 1, "door") + front_panels(d, -w / 2, w / 2, zm, h, 2, 1, "drawer")
     elif v == 8:
-        parts, zb = _base("sled", d, w, rng)
+        parts, zb = carcass_base("sled", d, w, rng)
         parts += [block(-d / 2, d / 2, -w / 2, w / 2, zb, h),
                   block(d / 2, d / 2 + 0.02, -w / 2 + 0.01, 0.04, zb + 0.01, h - 0.01),
                   block(d / 2 + 0.02, d / 2 + 0.04, -0.04, w / 2 - 0.01, zb + 0.01, h - 0.01)]
     elif v == 9:
-        parts, zb = _base("round", d, w, rng)
+        parts, zb = carcass_base("round", d, w, rng)
         zm = zb + (h - zb) * 0.6
-        parts += [block(-d / 2, d / 2, -w / 2, w / 2, zb, zm)] + _front(d, -w / 2, w / 2, zb, zm, 2, 1, "door")
-        parts += _open_unit(d, -w / 2, w / 2, zm, h, 1, True, rng)
+        parts += [block(-d / 2, d / 2, -w / 2, w / 2, zb, zm)] + front_panels(d, -w / 2, w / 2, zb, zm, 2, 1, "door")
+        parts += open_unit(d, -w / 2, w / 2, zm, h, 1, True, rng)
     else:
         raise ValueError(f"cabinet variant {v} out of range")
     return join(parts)
@@ -453,7 +336,5 @@ FAMILIES = {
     "nightstand": Family("nightstand", NIGHTSTAND_VARIANTS, nightstand),
     "wardrobe": Family("wardrobe", WARDROBE_VARIANTS, wardrobe),
     "tv_stand": Family("tv_stand", TV_STAND_VARIANTS, tv_stand),
-    "bookshelf": Family("bookshelf", BOOKSHELF_VARIANTS, bookshelf),
-    "shelf": Family("shelf", SHELF_VARIANTS, shelf),
     "cabinet": Family("cabinet", CABINET_VARIANTS, cabinet),
 }

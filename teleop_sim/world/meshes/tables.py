@@ -1,4 +1,5 @@
-"""Tables: desk, coffee_table, corner_side_table, dining_table (front = the user's side, +x)."""
+"""Tables: desk, coffee_table, corner_side_table, dining_table, console_table, round_end_table,
+dressing_table (front = the user's side, +x)."""
 
 from __future__ import annotations
 
@@ -212,10 +213,103 @@ def dining_table(rng, variant):
     return _table(rng, DINING_SPECS[variant], dims)
 
 
+CONSOLE_SPECS = (
+    ("rect", "square", ()), ("rect", "panel_ends", ()), ("rect", "trestle", ()), ("rect", "x", ()),
+    ("rect", "sled", ()), ("rect", "tapered", ("shelf",)), ("rect", "tapered", ("drawers",)),
+    ("rect", "round", ("stretchers",)), ("oval", "three", ()), ("rect", "block", ()),
+)
+ROUND_END_SPECS = (
+    ("round", "pedestal", ()), ("round", "three", ()), ("round", "tapered", ()), ("round", "block", ()),
+    ("round", "square", ("shelf",)), ("round", "x", ()), ("round", "double_pedestal", ()), ("round", "splayed", ("shelf",)),
+)
+
+
+def console_table(rng, variant):
+    return _table(rng, CONSOLE_SPECS[variant], ((0.3, 0.45), (1.0, 1.45), (0.75, 0.85)))
+
+
+def round_end_table(rng, variant):
+    return _table(rng, ROUND_END_SPECS[variant], ((0.4, 0.6), (0.4, 0.6), (0.45, 0.62)))
+
+
+DRESSING_VARIANTS = (
+    "legs, rectangular mirror", "legs, round mirror", "drawer pedestal, tri-fold mirror", "drawer row, no mirror",
+    "panel ends, tall mirror", "two pedestals, arched (stepped) mirror", "open shelf below, round mirror",
+    "console legs, mirror with side shelves",
+)
+
+
+def _mirror(kind: str, x0: float, w: float, z0: float, rng) -> list:
+    if kind == "rect":
+        mh = rng.uniform(0.5, 0.8)
+        return [block(x0, x0 + 0.03, -w * 0.3, w * 0.3, z0, z0 + mh)]
+    if kind == "round":
+        r = min(w * 0.3, rng.uniform(0.25, 0.4))
+        return [rod([x0, 0, z0 + r], [x0 + 0.03, 0, z0 + r], r, 24), block(x0, x0 + 0.03, -0.04, 0.04, z0, z0 + 0.05)]
+    if kind == "trifold":
+        mh = rng.uniform(0.5, 0.7)
+        return [block(x0, x0 + 0.03, -w * 0.2, w * 0.2, z0, z0 + mh),
+                block(x0, x0 + 0.15, -w * 0.36, -w * 0.2, z0, z0 + mh * 0.85),
+                block(x0, x0 + 0.15, w * 0.2, w * 0.36, z0, z0 + mh * 0.85)]
+    if kind == "tall":
+        return [block(x0, x0 + 0.03, -w * 0.35, w * 0.35, z0, z0 + rng.uniform(0.9, 1.1))]
+    if kind == "arched":
+        out, hh = [], rng.uniform(0.5, 0.7)
+        for k in range(4):
+            f = 1 - 0.2 * k
+            out.append(block(x0, x0 + 0.03, -w * 0.3 * f, w * 0.3 * f, z0 + k * hh / 4, z0 + (k + 1) * hh / 4 + 0.01))
+        return out
+    if kind == "shelves":
+        mh = rng.uniform(0.5, 0.7)
+        out = [block(x0, x0 + 0.03, -w * 0.25, w * 0.25, z0, z0 + mh)]
+        for s_ in (-1, 1):
+            y0, y1 = sorted((s_ * w * 0.27, s_ * w * 0.45))
+            out += [block(x0, x0 + 0.18, y0, y1, z0 + k * mh / 3, z0 + k * mh / 3 + 0.02) for k in range(3)]
+            out.append(block(x0, x0 + 0.18, y1 - 0.02 if s_ > 0 else y0, y1 if s_ > 0 else y0 + 0.02, z0, z0 + mh * 0.7))
+        return out
+    raise ValueError(f"unknown mirror {kind!r}")
+
+
+def dressing_table(rng, variant):
+    d, w, h = rng.uniform(0.38, 0.5), rng.uniform(0.8, 1.2), rng.uniform(0.74, 0.78)
+    tt = 0.03
+    hd, hw, z1 = d / 2, w / 2, h - tt
+    parts = [block(-hd, hd, -hw, hw, z1, h)]
+    mirror = ("rect", "round", "trifold", None, "tall", "arched", "round", "shelves")[variant]
+    if variant in (0, 1, 7):
+        parts += legs4(-hd, hd, -hw, hw, 0.0, z1, 0.04, "tapered" if variant == 1 else "square", 0.02)
+        parts.append(block(-hd + 0.02, hd - 0.02, -hw + 0.05, hw - 0.05, z1 - 0.12, z1))
+    elif variant == 2:
+        parts += _pedestal_box(-hd + 0.02, hd - 0.02, -hw + 0.02, -hw + 0.4, z1, 3)
+        parts += legs4(-hd, hd, hw - 0.06, hw, 0.0, z1, 0.04, "square", 0.01)
+    elif variant == 3:
+        parts.append(block(-hd + 0.02, hd - 0.02, -hw + 0.03, hw - 0.03, z1 - 0.15, z1))
+        for k in range(3):
+            y0 = -hw + 0.05 + k * (w - 0.1) / 3
+            parts.append(block(hd - 0.02, hd - 0.005, y0 + 0.01, y0 + (w - 0.1) / 3 - 0.01, z1 - 0.13, z1 - 0.02))
+        parts += legs4(-hd, hd, -hw, hw, 0.0, z1 - 0.15, 0.045, "tapered", 0.01)
+    elif variant == 4:
+        parts += _support("panel_ends", "rect", d, w, z1, rng)
+    elif variant == 5:
+        parts += _pedestal_box(-hd + 0.02, hd - 0.02, -hw + 0.02, -hw + 0.32, z1, 3)
+        parts += _pedestal_box(-hd + 0.02, hd - 0.02, hw - 0.32, hw - 0.02, z1, 3)
+    elif variant == 6:
+        parts += legs4(-hd, hd, -hw, hw, 0.0, z1, 0.04, "round", 0.02)
+        parts.append(block(-hd + 0.03, hd - 0.03, -hw + 0.03, hw - 0.03, 0.12, 0.145))
+    else:
+        raise ValueError(f"dressing_table variant {variant} out of range")
+    if mirror:
+        parts += _mirror(mirror, -hd, w, h, rng)
+    return join(parts)
+
+
 FAMILIES = {
     "desk": Family("desk", DESK_VARIANTS, desk),
     "coffee_table": Family("coffee_table", tuple(_describe(s) for s in COFFEE_SPECS), coffee_table),
     "corner_side_table": Family("corner_side_table", tuple(
         "C-shaped frame" if s[1] == "none" else _describe(s) for s in SIDE_SPECS), corner_side_table),
     "dining_table": Family("dining_table", tuple(_describe(s) for s in DINING_SPECS), dining_table),
+    "console_table": Family("console_table", tuple(_describe(s) for s in CONSOLE_SPECS), console_table),
+    "round_end_table": Family("round_end_table", tuple(_describe(s) for s in ROUND_END_SPECS), round_end_table),
+    "dressing_table": Family("dressing_table", DRESSING_VARIANTS, dressing_table),
 }
