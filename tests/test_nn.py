@@ -165,8 +165,8 @@ def test_gradients_flow_only_through_new_nodes():
     s0 = step([_obj(0), _obj(1)], [Relation(0, 4, 1)], True)
     s1 = step([_obj(2), _obj(3)], [Relation(2, 0, 0), Relation(3, 1, 1)], True)
     cache = {}
-    _, _, cls0 = forward_step(net, [s0], [cache], [net.encoder.cls_init])
-    pb, pf, _ = forward_step(net, [s1], [cache], [cls0[0].detach()])
+    _, _, cls0, _ = forward_step(net, [s0], [cache], [net.encoder.cls_init])
+    pb, pf, _, _ = forward_step(net, [s1], [cache], [cls0[0].detach()])
     (pb.sum() + pf.sum()).backward()
     assert s0.boxes_in.grad is None
     assert s1.boxes_in.grad is not None and float(s1.boxes_in.grad.abs().sum()) > 0
@@ -174,7 +174,8 @@ def test_gradients_flow_only_through_new_nodes():
 
 
 def test_untrained_residual_decoders_reproduce_their_input():
-    net = _net("cls")
+    torch.manual_seed(1)
+    net = SceneGraphNet(ModelConfig(hidden_dim=16, class_dim=4, yaw_bins=0), VOCAB, 4, NormStats.identity(4)).eval()
     objs = [_obj(0), _obj(1, "table")]
     c, b, f = (torch.from_numpy(a) for a in objects_to_arrays(objs, VOCAB, 4))
     with torch.no_grad():

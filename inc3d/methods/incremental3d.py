@@ -87,10 +87,12 @@ class IncrementalGenerator(Generator):
 
 
 def load_generator(method: str, checkpoint_dir, category: str, assets=None, vocab=None, cls=IncrementalGenerator):
-    """Load ``{checkpoint_dir}/{method}-{category}.pt`` into a generator class."""
+    """Load ``{checkpoint_dir}/{method}-{category}.pt`` (else ``{method}-all.pt``) into a generator class."""
     from inc3d.train.checkpoint import CheckpointError, load_checkpoint
 
     path = checkpoint_path(checkpoint_dir, method, category)
+    if not path.is_file() and checkpoint_path(checkpoint_dir, method, "all").is_file():
+        path = checkpoint_path(checkpoint_dir, method, "all")
     if not path.is_file():
         raise CheckpointError(
             f"no checkpoint for method {method!r}, category {category!r}: expected {path}; train one with "

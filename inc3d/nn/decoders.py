@@ -6,14 +6,26 @@ embedding ``E_g``; they are per-node MLPs on these GCN embeddings, so the decodi
 in the number of new nodes. The Shape head is conditioned on the layout the Box head predicted.
 
 **Residual prediction (default).** The inputs are the robot's noisy estimates, so each head
-predicts a *correction* of its input: centre ``c = c_in + sigma_c * d_c``, size
-``s = s_in * exp(sigma_s * d_s)``, yaw ``a = a_in + atan2(v, 1 + u)`` and shape feature
-``f = f_in + sigma_f * d_f``. The last layer starts at zero, so an untrained model reproduces its
-input (the passthrough). With ``residual=False`` the heads predict absolute values from the dataset
-means instead (``c = mu_c + sigma_c d_c``, ``a = atan2(v, u)``), as a graph-to-layout generator would.
+predicts a *correction* of its input: centre ``c = c_in + step_c * d_c`` (``step_c`` in metres,
+default 0.1), size ``s = s_in * exp(step_s * d_s)`` (default 0.1) and shape feature
+``f = f_in + sigma_f * d_f``. The steps are of the order of the robot's noise, not of the room,
+so that a unit of network output is a plausible correction. The last layer
+starts at zero, so an untrained model reproduces its input (the passthrough). With
+``residual=False`` the heads predict absolute values from the dataset means instead
+(``c = mu_c + sigma_c d_c``), as a graph-to-layout generator would.
+
+**Yaw.** With ``yaw_bins = K > 0`` (default 24, i.e. 15 degree bins centred on multiples of
+360/K degrees) the Box head classifies the yaw into a bin and regresses a residual per bin:
+``a = centre[k*] + 0.5 * width * tanh(r[k*])``, ``k* = argmax logits``. Bins make the
+orientation priors of furniture (walls, multiples of 90 degrees) trivial to learn; the loss is a
+cross-entropy on the true bin plus the L1 of the *wrapped* yaw difference through the true bin's
+residual, so the error wraps at +-pi. With ``yaw_bins = 0`` the yaw is a residual of the input,
+``a = a_in + atan2(v, 1 + u)`` (or ``atan2(v, u)`` when not residual).
 """
 
 from __future__ import annotations
+
+import math
 
 import torch
 from torch import nn
@@ -37,16 +49,36 @@ class BoxDecoder(nn.Module):
         hidden_dim: H (node embedding and E_g width).
         class_dim: class-embedding width.
         residual: predict a correction of the input box (default) or an absolute box.
+        yaw_bins: K yaw bins (0: continuous yaw, see the module docstring).
+        centre_step: metres per unit of centre correction (residual mode).
+        size_step: log-size per unit of size correction (residual mode).
 
     Shapes:
-        h: (n, H), cls_emb: (n, class_dim), eg: (n, H), boxes_in: (n, 7) -> boxes: (n, 7).
+        h: (n, H), cls_emb: (n, class_dim), eg: (n, H), boxes_in: (n, 7) -> boxes: (n, 7) and a
+        dict with ``yaw_logits`` (n, K) and ``yaw_res`` (n, K) when K > 0.
     """
 
-    def __init__(self, hidden_dim: int, class_dim: int, residual: bool = True):
+    def __init__(self, hidden_dim: int, class_dim: int, residual: bool = True, yaw_bins: int = 24,
+                 centre_step: float = 0.1, size_step: float = 0.1):
         super().__init__()
-        self.residual = residual
-        self.net = _head([2 * hidden_dim + class_dim + BOX_CODE_DIM, hidden_dim, hidden_dim, 8])
+        self.residual, self.yaw_bins = residual, int(yaw_bins)
+        self.centre_step, self.size_step = float(centre_step), float(size_step)
+        out = 6 + (2 * self.yaw_bins if self.yaw_bins else 2)
+        self.net = _head([2 * hidden_dim + class_dim + BOX_CODE_DIM, hidden_dim, hidden_dim, out])
+        if self.yaw_bins:
+            width = 2 * math.pi / self.yaw_bins
+            self.register_buffer("bin_centres", torch.arange(self.yaw_bins, dtype=torch.float32) * width)
+            self.bin_width = width
         self.reset_parameters()
+
+    def yaw_from_bins(self, logits: torch.Tensor, res: torch.Tensor, bins: torch.Tensor) -> torch.Tensor:
+        """(n,) yaw of the given (n,) bins."""
+        r = res.gather(1, bins[:, None])[:, 0]
+        return self.bin_centres[bins] + 0.5 * self.bin_width * torch.tanh(r)
+
+    def bin_of(self, yaw: torch.Tensor) -> torch.Tensor:
+        """(n,) index of the bin whose centre is nearest to each yaw."""
+        return torch.remainder(torch.round(yaw / self.bin_width), self.yaw_bins).long()
 
     def reset_parameters(self):
         for m in self.net:
@@ -55,27 +87,37 @@ class BoxDecoder(nn.Module):
         last = self.net[-1]
         with torch.no_grad():
             if self.residual:
-                last.weight.zero_()
+                last.weight[:6].zero_()
                 last.bias.zero_()
+                if not self.yaw_bins:
+                    last.weight[6:].zero_()
             else:
                 last.bias.zero_()
-                last.bias[6] = 1.0
+                if not self.yaw_bins:
+                    last.bias[6] = 1.0
 
     def forward(self, feat: NodeFeaturizer, h: torch.Tensor, cls_emb: torch.Tensor, eg: torch.Tensor,
-                boxes_in: torch.Tensor) -> torch.Tensor:
+                boxes_in: torch.Tensor) -> tuple[torch.Tensor, dict]:
         d = self.net(torch.cat([h, cls_emb, eg, feat.box_code(boxes_in)], dim=1))
+        aux: dict = {}
         if self.residual:
-            centre = boxes_in[:, :3] + d[:, :3] * feat.centre_std
-            size = boxes_in[:, 3:6] * torch.exp(d[:, 3:6] * feat.log_size_std)
-            yaw = boxes_in[:, 6] + torch.atan2(d[:, 7], 1.0 + d[:, 6])
+            centre = boxes_in[:, :3] + d[:, :3] * self.centre_step
+            size = boxes_in[:, 3:6] * torch.exp(d[:, 3:6] * self.size_step)
         else:
             centre = feat.centre_mean + d[:, :3] * feat.centre_std
             size = torch.exp(feat.log_size_mean + d[:, 3:6] * feat.log_size_std)
+        if self.yaw_bins:
+            logits, res = d[:, 6:6 + self.yaw_bins], d[:, 6 + self.yaw_bins:]
+            yaw = self.yaw_from_bins(logits, res, logits.argmax(dim=1))
+            aux = {"yaw_logits": logits, "yaw_res": res}
+        elif self.residual:
+            yaw = boxes_in[:, 6] + torch.atan2(d[:, 7], 1.0 + d[:, 6])
+        else:
             yaw = torch.atan2(d[:, 7], d[:, 6])
-        return torch.cat([centre, size, yaw[:, None]], dim=1)
+        return torch.cat([centre, size, yaw[:, None]], dim=1), aux
 
     def __repr__(self) -> str:
-        return f"{self.__class__.__name__}(residual={self.residual})"
+        return f"{self.__class__.__name__}(residual={self.residual}, yaw_bins={self.yaw_bins})"
 
 
 class ShapeDecoder(nn.Module):

@@ -27,12 +27,17 @@ class ModelConfig:
     num_layers: int = 2  # triplet GCN layers in the encoder
     context: str = "cls"  # one of CONTEXTS
     residual: bool = True  # decoders predict corrections of the noisy input (see inc3d.nn.decoders)
+    yaw_bins: int = 24  # yaw classified into this many bins + residual (0: continuous yaw)
+    centre_step: float = 0.1  # metres per unit of predicted centre correction (residual mode)
+    size_step: float = 0.1  # log-size per unit of predicted size correction (residual mode)
 
     def __post_init__(self):
         for name in ("hidden_dim", "class_dim", "num_layers"):
             v = getattr(self, name)
             if not isinstance(v, int) or v < 1:
                 raise ValueError(f"{name} must be a positive int, got {v!r}")
+        if not isinstance(self.yaw_bins, int) or self.yaw_bins < 0 or self.yaw_bins == 1:
+            raise ValueError(f"yaw_bins must be 0 or an int >= 2, got {self.yaw_bins!r}")
         if self.context not in CONTEXTS:
             raise ValueError(f"context must be one of {', '.join(CONTEXTS)}, got {self.context!r}")
 
@@ -56,7 +61,8 @@ class SceneGraphNet(nn.Module):
         h = config.hidden_dim
         self.featurizer = NodeFeaturizer(vocab.num_classes, feature_dim, h, config.class_dim, stats)
         self.encoder = SceneGraphEncoder(vocab.num_predicates, h, config.num_layers)
-        self.box_decoder = BoxDecoder(h, config.class_dim, config.residual)
+        self.box_decoder = BoxDecoder(h, config.class_dim, config.residual, config.yaw_bins, config.centre_step,
+                                      config.size_step)
         self.shape_decoder = ShapeDecoder(h, config.class_dim, feature_dim, config.residual)
 
     @property
@@ -92,9 +98,12 @@ class SceneGraphNet(nn.Module):
         return states, eg, cls_out
 
     def decode(self, h: torch.Tensor, eg: torch.Tensor, classes: torch.Tensor, boxes_in: torch.Tensor,
-               features_in: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-        """(n, H) embeddings -> predicted boxes (n, 7) and shape features (n, D)."""
+               features_in: torch.Tensor, return_aux: bool = False):
+        """(n, H) embeddings -> predicted boxes (n, 7) and shape features (n, D).
+
+        With ``return_aux`` also the Box head's yaw-bin outputs (for the loss).
+        """
         ce = self.featurizer.class_emb(classes)
-        boxes = self.box_decoder(self.featurizer, h, ce, eg, boxes_in)
+        boxes, aux = self.box_decoder(self.featurizer, h, ce, eg, boxes_in)
         feats = self.shape_decoder(self.featurizer, h, ce, eg, boxes, features_in)
-        return boxes, feats
+        return (boxes, feats, aux) if return_aux else (boxes, feats)

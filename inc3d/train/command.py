@@ -24,6 +24,8 @@ def register(subparsers) -> None:
     p.add_argument("--out", default="checkpoints", help="checkpoint directory")
     p.add_argument("--lr", type=float, default=TrainConfig.lr, help="Adam learning rate")
     p.add_argument("--batch-size", type=int, default=TrainConfig.batch_size, help="sequences per batch")
+    p.add_argument("--weight-decay", type=float, default=TrainConfig.weight_decay,
+                   help="AdamW decoupled weight decay (0: Adam)")
     p.add_argument("--hidden", type=int, default=ModelConfig.hidden_dim, help="hidden width H")
     p.add_argument("--layers", type=int, default=ModelConfig.num_layers, help="triplet GCN layers")
     p.add_argument("--absolute", action="store_true", help="decoders predict absolute boxes, not corrections")
@@ -47,7 +49,7 @@ def run(args: argparse.Namespace) -> int:
                              base.descriptor_sigma * s)
     cfg = TrainConfig(
         data=args.data, category=args.category, method=args.method, epochs=args.epochs, seed=args.seed,
-        out=args.out, lr=args.lr, batch_size=args.batch_size,
+        out=args.out, lr=args.lr, batch_size=args.batch_size, weight_decay=args.weight_decay,
         model=ModelConfig(hidden_dim=args.hidden, num_layers=args.layers, residual=not args.absolute),
         noise=noise, curriculum=CurriculumConfig(ramp_fraction=args.ramp), max_train_rooms=args.max_rooms,
         max_minutes=args.max_minutes, num_threads=args.threads, progress=not args.no_progress,

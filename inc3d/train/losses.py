@@ -2,7 +2,8 @@
 
 - L_layout = L1(centre) + L1(size) + L1(wrap(yaw_pred - yaw_true)); centres and sizes in metres,
   yaw in radians; each L1 is a mean over nodes and components. The yaw difference is wrapped to
-  [-pi, pi), so predicting 179 deg for -179 deg costs 2 deg, not 358.
+  [-pi, pi), so predicting 179 deg for -179 deg costs 2 deg, not 358. With yaw bins (the default
+  model) the yaw term is the bin cross-entropy plus that wrapped L1 through the true bin.
 - L_shape = L1(shape feature) (mean over nodes and dimensions; ground-truth rows that are NaN,
   i.e. objects without a feature, are ignored).
 
@@ -40,13 +41,30 @@ def _check(pred: torch.Tensor, target: torch.Tensor, width: int | None, what: st
                          f"{tuple(pred.shape)} and {tuple(target.shape)}")
 
 
-def layout_loss(pred: torch.Tensor, target: torch.Tensor) -> torch.Tensor:
-    """L1 layout loss of (n, 7) boxes ``cx, cy, cz, sx, sy, sz, yaw``."""
+def layout_loss(pred: torch.Tensor, target: torch.Tensor, yaw_term: torch.Tensor | None = None) -> torch.Tensor:
+    """L1 layout loss of (n, 7) boxes ``cx, cy, cz, sx, sy, sz, yaw``.
+
+    ``yaw_term`` replaces the yaw L1 (used with yaw bins, see :func:`binned_yaw_loss`).
+    """
     _check(pred, target, 7, "layout_loss")
     centre = (pred[:, :3] - target[:, :3]).abs().mean()
     size = (pred[:, 3:6] - target[:, 3:6]).abs().mean()
-    yaw = wrap_tensor(pred[:, 6] - target[:, 6]).abs().mean()
+    yaw = wrap_tensor(pred[:, 6] - target[:, 6]).abs().mean() if yaw_term is None else yaw_term
     return centre + size + yaw
+
+
+def binned_yaw_loss(box_decoder, aux: dict, true_yaw: torch.Tensor) -> torch.Tensor:
+    """Yaw term with bins: cross-entropy on the true bin + L1 of the wrapped yaw through that bin.
+
+    Args:
+        box_decoder: the :class:`inc3d.nn.BoxDecoder` (bin centres and widths).
+        aux: its ``yaw_logits`` (n, K) and ``yaw_res`` (n, K).
+        true_yaw: (n,) radians.
+    """
+    bins = box_decoder.bin_of(true_yaw)
+    ce = torch.nn.functional.cross_entropy(aux["yaw_logits"], bins)
+    yaw = box_decoder.yaw_from_bins(aux["yaw_logits"], aux["yaw_res"], bins)
+    return ce + wrap_tensor(yaw - true_yaw).abs().mean()
 
 
 def shape_loss(pred: torch.Tensor, target: torch.Tensor) -> torch.Tensor:
@@ -59,10 +77,11 @@ def shape_loss(pred: torch.Tensor, target: torch.Tensor) -> torch.Tensor:
 
 
 def total_loss(pred_boxes: torch.Tensor, pred_feats: torch.Tensor, true_boxes: torch.Tensor,
-               true_feats: torch.Tensor, weights: LossWeights | None = None) -> tuple[torch.Tensor, dict]:
+               true_feats: torch.Tensor, weights: LossWeights | None = None,
+               yaw_term: torch.Tensor | None = None) -> tuple[torch.Tensor, dict]:
     """Weighted loss and its parts (floats) on the new nodes of one step."""
     w = weights or LossWeights()
-    lay = layout_loss(pred_boxes, true_boxes)
+    lay = layout_loss(pred_boxes, true_boxes, yaw_term)
     shp = shape_loss(pred_feats, true_feats)
     loss = w.layout * lay + w.shape * shp
     return loss, {"layout": float(lay.detach()), "shape": float(shp.detach())}

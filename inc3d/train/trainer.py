@@ -38,7 +38,7 @@ from inc3d.graph import IncrementalUpdate, Scene
 from inc3d.nn import GraphPart, ModelConfig, NormStats, SceneGraphNet, build_local_graph, objects_to_arrays
 from inc3d.train.augment import InputNoiseConfig, perturb_sequence
 from inc3d.train.curriculum import CurriculumConfig, merge_steps, plan_epoch, step_cap
-from inc3d.train.losses import LossWeights, box_errors, total_loss
+from inc3d.train.losses import LossWeights, binned_yaw_loss, box_errors, total_loss
 from inc3d.vocab import DEFAULT_VOCABULARY, Vocabulary
 
 
@@ -54,6 +54,7 @@ class TrainConfig:
     out: str = "checkpoints"  # checkpoint directory ({method}-{category}.pt and .log.csv)
     lr: float = 1e-3  # Adam learning rate (the paper: 1e-4; see docs/model.md for the measurement)
     batch_size: int = 16  # sequences per batch
+    weight_decay: float = 0.0  # decoupled weight decay (AdamW); 0 = plain Adam
     loss: LossWeights = field(default_factory=LossWeights)
     model: ModelConfig = field(default_factory=ModelConfig)  # its context is set from the method
     noise: InputNoiseConfig = field(default_factory=InputNoiseConfig)
@@ -68,6 +69,8 @@ class TrainConfig:
             raise ValueError(f"epochs must be >= 1, got {self.epochs}")
         if not self.lr > 0:
             raise ValueError(f"lr must be > 0, got {self.lr}")
+        if self.weight_decay < 0:
+            raise ValueError(f"weight_decay must be >= 0, got {self.weight_decay}")
         if self.batch_size < 1:
             raise ValueError(f"batch_size must be >= 1, got {self.batch_size}")
         if self.max_train_rooms < 0 or self.max_minutes < 0 or self.num_threads < 1:
@@ -125,8 +128,8 @@ def forward_step(net: SceneGraphNet, steps: Sequence[StepBatch], caches: Sequenc
         cls_states: per scene, its (H,) CLS state (ignored without CLS).
 
     Returns:
-        predicted boxes (n, 7), predicted features (n, D), and the new CLS states (c, H), which
-        the caller detaches before the next step.
+        predicted boxes (n, 7), predicted features (n, D), the new CLS states (c, H), which
+        the caller detaches before the next step, and the Box head's yaw-bin outputs (a dict).
     """
     graph = build_local_graph([GraphPart(s.ids, s.relations, c) for s, c in zip(steps, caches)],
                               net.encoder.cls_predicate, net.uses_cls)
@@ -135,14 +138,14 @@ def forward_step(net: SceneGraphNet, steps: Sequence[StepBatch], caches: Sequenc
     feats_in = torch.cat([s.feats_in for s in steps])
     cls_in = torch.stack(list(cls_states)) if net.uses_cls else None
     states, eg, cls_out = net.encode(graph, classes, boxes_in, feats_in, cls_in)
-    p_boxes, p_feats = net.decode(states[:, -1], eg, classes, boxes_in, feats_in)
+    p_boxes, p_feats, aux = net.decode(states[:, -1], eg, classes, boxes_in, feats_in, return_aux=True)
     detached = states.detach()
     row = 0
     for s, cache in zip(steps, caches):
         for node in s.ids:
             cache[node] = detached[row]
             row += 1
-    return p_boxes, p_feats, cls_out
+    return p_boxes, p_feats, cls_out, aux
 
 
 def run_batch(net: SceneGraphNet, seqs: Sequence[Sequence[StepBatch]], weights: LossWeights,
@@ -163,10 +166,12 @@ def run_batch(net: SceneGraphNet, seqs: Sequence[Sequence[StepBatch]], weights: 
         if not active:
             continue
         steps = [seqs[i][k] for i in active]
-        p_boxes, p_feats, cls_out = forward_step(net, steps, [caches[i] for i in active],
-                                                 [cls_states[i] for i in active])
+        p_boxes, p_feats, cls_out, aux = forward_step(net, steps, [caches[i] for i in active],
+                                                      [cls_states[i] for i in active])
         gt_boxes = torch.cat([s.boxes_gt for s in steps])
-        loss, parts = total_loss(p_boxes, p_feats, gt_boxes, torch.cat([s.feats_gt for s in steps]), weights)
+        yaw_term = binned_yaw_loss(net.box_decoder, aux, gt_boxes[:, 6]) if aux else None
+        loss, parts = total_loss(p_boxes, p_feats, gt_boxes, torch.cat([s.feats_gt for s in steps]), weights,
+                                 yaw_term)
         n = gt_boxes.shape[0]
         total = loss * n if total is None else total + loss * n
         nodes += n
@@ -219,7 +224,10 @@ class Trainer:
         self.val_seqs = [self._sequence(s, sequences) for s in val_scenes]
         torch.manual_seed(config.seed)
         self.net = SceneGraphNet(self.model_config, vocab, feature_dim, self.stats)
-        self.optim = torch.optim.Adam(self.net.parameters(), lr=config.lr)
+        if config.weight_decay:
+            self.optim = torch.optim.AdamW(self.net.parameters(), lr=config.lr, weight_decay=config.weight_decay)
+        else:
+            self.optim = torch.optim.Adam(self.net.parameters(), lr=config.lr)
         self.history: list[dict] = []
 
     @staticmethod
@@ -266,7 +274,7 @@ class Trainer:
         """Validation loss and mean errors (cm, cm, deg) over all validation nodes."""
         self.net.eval()
         tot, nodes = 0.0, 0
-        sums = {"pos_cm": 0.0, "size_cm": 0.0, "ang_deg": 0.0}
+        sums = {"layout": 0.0, "shape": 0.0, "pos_cm": 0.0, "size_cm": 0.0, "ang_deg": 0.0}
         with torch.no_grad():
             for batch in self._val_batches():
                 loss, n, s = run_batch(self.net, batch, self.config.loss, collect_errors=True)
@@ -275,8 +283,7 @@ class Trainer:
                 for k in sums:
                     sums[k] += s[k]
         if nodes == 0:
-            return {"val_loss": float("nan"), "val_pos_cm": float("nan"), "val_size_cm": float("nan"),
-                    "val_ang_deg": float("nan")}
+            return {"val_loss": float("nan"), **{f"val_{k}": float("nan") for k in sums}}
         return {"val_loss": tot / nodes, **{f"val_{k}": v / nodes for k, v in sums.items()}}
 
     def fit(self) -> tuple[SceneGraphNet, list[dict]]:
