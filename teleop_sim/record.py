@@ -23,6 +23,7 @@ link statistics of the updates and of the comparison streams, and any problems f
 from __future__ import annotations
 
 import argparse
+import functools
 import inspect as _inspect
 import json
 import math
@@ -82,6 +83,7 @@ def session_seeds(seed: int) -> dict[str, int]:
     return {"perception": int(s[0]), "link": int(s[1])}
 
 
+@functools.lru_cache(maxsize=1)
 def _versions() -> dict:
     import importlib.metadata as md
 
@@ -102,8 +104,19 @@ def link_tag(config: LinkConfig) -> str:
     return re.sub(r"[^A-Za-z0-9._-]+", "-", tag)
 
 
+def prepare_session(scene: Scene, config: SessionConfig | None = None, seed: int = 0, assets=None,
+                    plan=None) -> list:
+    """The robot's side of a session, before anything is sent: plan the insertion path, perceive
+    every object and infer the relations (:class:`teleop_sim.robot.Robot`); returns the
+    :class:`~teleop_sim.robot.SentUpdate` list in send order."""
+    config = config if config is not None else SessionConfig()
+    robot = Robot(scene, assets, config.noise, config.robot, config.sequence,
+                  seed=session_seeds(seed)["perception"], plan=plan)
+    return robot.updates()
+
+
 def record_session(scene: Scene, path: str | Path, config: SessionConfig | None = None, seed: int = 0,
-                   assets=None, source: str = "generated", plan=None) -> SessionResult:
+                   assets=None, source: str = "generated", plan=None, sent: list | None = None) -> SessionResult:
     """Record one session of ``scene`` into ``path`` (written atomically).
 
     Args:
@@ -114,11 +127,13 @@ def record_session(scene: Scene, path: str | Path, config: SessionConfig | None 
         assets: asset database for the relation rules (style/material).
         source: recorded in the metadata (``generated`` or ``sgfront``).
         plan: a ready :class:`~inc3d.datasets.sequences.SequencePlan` (skips planning).
+        sent: the updates from :func:`prepare_session` with the same scene, config and seed
+            (skips the robot; used by the benchmark to time the streaming path on its own).
     """
     config = config if config is not None else SessionConfig()
     seeds = session_seeds(seed)
-    robot = Robot(scene, assets, config.noise, config.robot, config.sequence, seed=seeds["perception"], plan=plan)
-    sent = robot.updates()
+    if sent is None:
+        sent = prepare_session(scene, config, seed, assets, plan)
     payloads = [encode_update(s.update, s.sequence, s.send_time_ns) for s in sent]
     link = make_link(config.link)
     send = np.array([s.send_time_ns for s in sent], dtype=np.int64)
@@ -142,13 +157,23 @@ def record_session(scene: Scene, path: str | Path, config: SessionConfig | None 
         w.write_metadata(metadata)
         w.write(topics.GROUND_TRUTH, encode_scene(scene), start, start)
         order = np.lexsort((np.arange(len(sent)), d.arrival_time_ns))
-        for i in order:
-            if not d.lost[i]:
-                w.write(topics.UPDATES, payloads[i], int(d.arrival_time_ns[i]), int(send[i]), sent[i].sequence)
+        arrival_l, send_l, lost_l = d.arrival_time_ns.tolist(), send.tolist(), d.lost.tolist()
+        for i in order.tolist():
+            if not lost_l[i]:
+                w.write(topics.UPDATES, payloads[i], arrival_l[i], send_l[i], sent[i].sequence)
+        cols = {k: getattr(d, k).tolist() for k in ("payload_bytes", "wire_bytes", "packets", "send_time_ns",
+                                                      "arrival_time_ns", "depart_time_ns", "lost", "lost_packets",
+                                                      "dropped_packets", "retransmissions")}
         for i, s in enumerate(sent):
-            rec = {"stream": "updates", "sequence": s.sequence, "step": s.update.step, **d.record(i)}
-            t_log = int(d.send_time_ns[i]) if d.lost[i] else int(d.arrival_time_ns[i])
-            w.write(topics.LINK_STATS, dumps(rec), t_log, int(send[i]), s.sequence)
+            lost, t_send, t_arr = cols["lost"][i], cols["send_time_ns"][i], cols["arrival_time_ns"][i]
+            rec = {"stream": "updates", "sequence": s.sequence, "step": s.update.step,
+                   "payload_bytes": cols["payload_bytes"][i], "wire_bytes": cols["wire_bytes"][i],
+                   "packets": cols["packets"][i], "send_time_ns": t_send,
+                   "arrival_time_ns": None if lost else t_arr, "delay_ns": None if lost else t_arr - t_send,
+                   "queue_delay_ns": None if lost else cols["depart_time_ns"][i] - t_send, "lost": lost,
+                   "lost_packets": cols["lost_packets"][i], "dropped_packets": cols["dropped_packets"][i],
+                   "retransmissions": cols["retransmissions"][i]}
+            w.write(topics.LINK_STATS, dumps(rec), t_send if lost else t_arr, t_send, s.sequence)
         for spec in config.streams:
             sd = streams[spec.name]
             b = config.stream_batch_frames

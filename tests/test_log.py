@@ -64,8 +64,8 @@ def test_round_trip_arrival_order_and_config(tmp_path):
     assert [g.send_time_ns for g in got] == [20, 30, 10]
     u = got[2].update
     assert u.step == 0 and [o.id for o in u.new_objects] == [0, 1]
-    np.testing.assert_allclose(u.new_objects[0].box.centre, ups[0].new_objects[0].box.centre, atol=1e-5)
-    np.testing.assert_allclose(u.new_objects[0].shape_feature, ups[0].new_objects[0].shape_feature, atol=1e-5)
+    np.testing.assert_allclose(u.new_objects[0].box.centre, ups[0].new_objects[0].box.centre, atol=1e-4)
+    np.testing.assert_allclose(u.new_objects[0].shape_feature, ups[0].new_objects[0].shape_feature, atol=1e-4)
     assert u.new_relations == ups[0].new_relations
     assert r.config["seed"] == 7 and r.config["link"] == {"model": "ideal"} and r.config["format_version"] == 1
     gt = r.ground_truth

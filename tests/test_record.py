@@ -55,7 +55,7 @@ def test_session_round_trip_with_losses(tmp_path):
             assert d["arrival_time_ns"] is None and d["lost_packets"] >= 1
     gt = r.ground_truth
     assert gt.scene_id == scene.scene_id and len(gt) == len(scene)
-    np.testing.assert_allclose(gt.objects[0].box.centre, scene.objects[0].box.centre, atol=1e-5)
+    np.testing.assert_allclose(gt.objects[0].box.centre, scene.objects[0].box.centre, atol=1e-4)
     assert r.config["link"]["loss_rate"] == 0.3 and r.config["noise"]["position_sigma_m"] == 0.04
     assert r.config["robot"]["stress_rate_hz"] == 30.0 and r.config["source"] == "generated"
     frames = r.stream_frames()
@@ -162,7 +162,7 @@ def test_record_from_sgfront_files_fills_assets_by_best_fit(tmp_path, small_asse
     by_id = {o.id: o for o in r.ground_truth.objects}
     for g in r.updates():
         for o in g.update.new_objects:
-            np.testing.assert_allclose(o.shape_feature, by_id[o.id].shape_feature, atol=1e-5)
+            np.testing.assert_allclose(o.shape_feature, by_id[o.id].shape_feature, atol=1e-4)
     rc = main(["record", "--scenes", str(tmp_path / "nothing"), "--out", str(tmp_path / "x"), "--quiet"])
     assert rc == 2 and "does not exist" in capsys.readouterr().err
 

@@ -29,7 +29,7 @@ from mcap.stream_reader import StreamReader, breakup_chunk
 from inc3d.graph import IncrementalUpdate, Scene
 from teleop_sim.log import topics
 from teleop_sim.log.errors import LogCorruptError, LogError, LogRecoveryWarning, LogVersionError
-from teleop_sim.log.schemas import decode_scene, decode_update, validate_message
+from teleop_sim.log.schemas import decode_scene, decode_update, loads, validate_message
 
 _JSON_KEYS = ("link", "noise", "robot", "streams", "versions")
 
@@ -224,7 +224,7 @@ class LogReader:
 
     def _decode_json(self, m: RawMessage) -> dict | None:
         try:
-            d = json.loads(m.data)
+            d = loads(m.data)
             if not isinstance(d, dict):
                 raise ValueError("not a JSON object")
             if self.validate_schema:

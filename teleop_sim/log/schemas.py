@@ -7,8 +7,11 @@ MCAP tool can decode them and a real robot stack can produce compatible logs.
 Units: positions and sizes in metres (ROS REP-103 frame: x forward, y left, z up; a box position
 is its centre), yaw in radians about +z, times in integer nanoseconds, sizes of data in bytes.
 
-Floats are rounded on encoding to :data:`FLOAT_DECIMALS` decimals (0.01 mm for metres, 1e-5 rad),
-far below any perception noise, which keeps the messages (and so the bytes on the link) compact.
+Floats are rounded on encoding to :data:`FLOAT_DECIMALS` decimals (0.1 mm for metres, 1e-4 rad,
+1e-4 feature units), far below any perception noise, which keeps the messages (and so the bytes on
+the link) compact. Encoding uses ``orjson`` (shortest round-trip float text, deterministic bytes,
+about 5x faster than the standard library on float arrays); decoding accepts any JSON.
+Non-finite numbers are refused on encoding (JSON has none).
 """
 
 from __future__ import annotations
@@ -17,12 +20,13 @@ import json
 from typing import Any, Sequence
 
 import numpy as np
+import orjson
 
 from inc3d.graph import Box, IncrementalUpdate, Relation, Scene, SceneObject
 from teleop_sim.log import topics
 
 #: Decimals kept for floats in encoded messages.
-FLOAT_DECIMALS = 5
+FLOAT_DECIMALS = 4
 
 _DRAFT = "https://json-schema.org/draft/2020-12/schema"
 _INT = {"type": "integer"}
@@ -153,27 +157,39 @@ def validate_message(schema_name: str, message: dict) -> None:
 
 
 def dumps(obj: Any) -> bytes:
-    """Compact deterministic JSON bytes."""
-    return json.dumps(obj, separators=(",", ":"), allow_nan=False).encode()
+    """Compact deterministic JSON bytes (numpy arrays allowed, non-finite floats refused)."""
+    try:
+        return orjson.dumps(obj, option=orjson.OPT_SERIALIZE_NUMPY)
+    except TypeError as e:
+        raise ValueError(f"cannot encode message as JSON: {e}") from None
+
+
+def loads(data: bytes | str) -> Any:
+    """Parse JSON bytes."""
+    return orjson.loads(data)
 
 
 def _objects_to_json(objects: Sequence[SceneObject]) -> list[dict]:
-    """Encode objects with vectorised rounding (one numpy call per array, not per float)."""
+    """Encode objects with vectorised rounding (one numpy call per update, not per float)."""
     if not objects:
         return []
-    boxes = np.round(np.stack([np.concatenate([o.box.centre, o.box.size, [o.box.yaw]]) for o in objects]),
-                     FLOAT_DECIMALS).tolist()
-    out = []
-    for o, b in zip(objects, boxes):
-        f = o.shape_feature
-        out.append({
-            "id": o.id,
-            "cls": o.cls,
-            "box": {"centre": b[:3], "size": b[3:6], "yaw": b[6]},
-            "shape_feature": None if f is None else np.round(f.astype(np.float64), FLOAT_DECIMALS).tolist(),
-            "asset_id": o.asset_id,
-        })
-    return out
+    boxes = np.round(np.array([[*o.box.centre, *o.box.size, o.box.yaw] for o in objects]), FLOAT_DECIMALS)
+    feats = [o.shape_feature for o in objects]
+    try:  # the common case: every object has a feature of one length
+        farr = np.round(np.array(feats, dtype=np.float64), FLOAT_DECIMALS)
+        flist = list(farr) if farr.ndim == 2 else None
+    except (ValueError, TypeError):
+        flist = None
+    if flist is None:
+        flist = [None if f is None else np.round(f.astype(np.float64), FLOAT_DECIMALS) for f in feats]
+        farr = np.concatenate([f for f in flist if f is not None] or [np.zeros(0)])
+    if not (np.isfinite(boxes).all() and np.isfinite(farr).all()):
+        bad = [o.id for o in objects if not np.isfinite(o.box.as_array()).all()
+               or (o.shape_feature is not None and not np.isfinite(o.shape_feature).all())]
+        raise ValueError(f"objects {bad} have non-finite box or shape-feature values; JSON cannot carry them")
+    bl = boxes.tolist()
+    return [{"id": o.id, "cls": o.cls, "box": {"centre": b[:3], "size": b[3:6], "yaw": b[6]},
+             "shape_feature": f, "asset_id": o.asset_id} for o, b, f in zip(objects, bl, flist)]
 
 
 def _object_from_json(d: dict) -> SceneObject:
@@ -205,7 +221,7 @@ def decode_update(data: bytes | dict) -> tuple[IncrementalUpdate, int, int]:
 
     Raises KeyError, TypeError or ValueError on a malformed message.
     """
-    d = json.loads(data) if isinstance(data, (bytes, bytearray, memoryview, str)) else data
+    d = loads(data) if isinstance(data, (bytes, bytearray, memoryview, str)) else data
     update = IncrementalUpdate(
         d["scene_id"], int(d["step"]),
         [_object_from_json(o) for o in d["new_objects"]],
@@ -227,6 +243,6 @@ def encode_scene(scene: Scene) -> bytes:
 
 def decode_scene(data: bytes | dict) -> Scene:
     """Decode a ``teleop_sim.GroundTruth`` message into a :class:`inc3d.graph.Scene`."""
-    d = json.loads(data) if isinstance(data, (bytes, bytearray, memoryview, str)) else data
+    d = loads(data) if isinstance(data, (bytes, bytearray, memoryview, str)) else data
     return Scene(d["scene_id"], d["room_type"], [_object_from_json(o) for o in d["objects"]],
                  [Relation.from_list(r) for r in d["relations"]], d["floor"])

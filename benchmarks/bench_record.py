@@ -1,0 +1,139 @@
+"""Benchmark of the recording path, and trace-driven delays (not a test).
+
+    python benchmarks/bench_record.py                 # everything, a few seconds of data each
+    python benchmarks/bench_record.py --only delays   # just the LTE delay table
+
+Sections:
+
+1. ``sessions``: whole sessions of generated living rooms, ``record_session`` end to end (robot
+   planning, perception, relation rules, link, comparison streams, log writing), with and
+   without comparison streams. Reported as sessions/s and updates/s; these rooms have ~5
+   updates each, so this number is dominated by per-session work (the sequence planner and the
+   relation rules of the world), not by per-update work.
+2. ``streaming``: the per-update recording path on its own: the robot's updates are prepared
+   first (planning, perception, relation rules: timed and reported separately), then timed:
+   encoding every update, the link model, and writing the log file (open, all messages, close).
+   Run on one *building*: ``--building`` generated rooms tiled on a grid, so that one session has
+   hundreds of updates (stress mode, 30 Hz) and per-file costs are amortised as in a long session.
+   The target is >= 20,000 updates/s of wall time.
+3. ``delays``: delay of one 2 KB update and of one raw RGB-D frame (1,536,000 bytes) on an empty
+   link, for mahimahi uplink traces, over ``--samples`` send times spread uniformly over the
+   trace period (no base delay: the link part only). p50 and p95 in ms.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from inc3d.graph import Box, Relation, Scene, SceneObject  # noqa: E402
+from teleop_sim.link import LinkConfig, make_link  # noqa: E402
+from teleop_sim.record import SessionConfig, prepare_session, record_session  # noqa: E402
+from teleop_sim.robot import RobotConfig  # noqa: E402
+
+
+def tile_rooms(rooms: list[Scene], gap: float = 3.0) -> Scene:
+    """One scene with the rooms laid out on a square grid, ``gap`` metres apart (ids renumbered)."""
+    cols = int(np.ceil(np.sqrt(len(rooms))))
+    w = max(r.floor[2] - r.floor[0] for r in rooms) + gap
+    h = max(r.floor[3] - r.floor[1] for r in rooms) + gap
+    objects, relations, nid = [], [], 0
+    for j, room in enumerate(rooms):
+        off = np.array([(j % cols) * w - room.floor[0], (j // cols) * h - room.floor[1], 0.0])
+        idmap = {}
+        for o in room.objects:
+            idmap[o.id] = nid
+            objects.append(SceneObject(nid, o.cls, Box(o.box.centre + off, o.box.size, o.box.yaw), o.shape_feature,
+                                       o.asset_id))
+            nid += 1
+        relations += [Relation(idmap[r.subject], r.predicate, idmap[r.object]) for r in room.relations]
+    floor = [0.0, 0.0, cols * w, int(np.ceil(len(rooms) / cols)) * h]
+    return Scene(f"building-{len(rooms)}", rooms[0].room_type, objects, relations, floor)
+
+
+def bench_sessions(rooms, assets, link: LinkConfig, out: Path) -> None:
+    for label, streams in (("without streams", ()), ("with 3 comparison streams", None)):
+        cfg = SessionConfig(link=link) if streams is None else SessionConfig(link=link, streams=streams)
+        t0 = time.perf_counter()
+        n = sum(record_session(r, out / f"{r.scene_id}.mcap", cfg, i, assets).updates_sent
+                for i, r in enumerate(rooms))
+        dt = time.perf_counter() - t0
+        print(f"  sessions {label}: {len(rooms)} sessions, {n} updates in {dt:.2f} s = "
+              f"{len(rooms) / dt:.1f} sessions/s, {n / dt:,.0f} updates/s")
+
+
+def bench_streaming(rooms, assets, link: LinkConfig, out: Path, repeats: int) -> float:
+    building = tile_rooms(rooms)
+    cfg = SessionConfig(link=link, streams=(), robot=RobotConfig(stress_rate_hz=30.0))
+    t0 = time.perf_counter()
+    sent = prepare_session(building, cfg, 0, assets)
+    t_prep = time.perf_counter() - t0
+    print(f"  building of {len(rooms)} rooms: {len(building)} objects, {len(sent)} updates; robot preparation "
+          f"(planning + perception + relation rules) {t_prep:.2f} s = {len(sent) / t_prep:,.0f} updates/s")
+    best = 0.0
+    for k in range(repeats):
+        t0 = time.perf_counter()
+        res = record_session(building, out / "building.mcap", cfg, 0, assets, sent=sent)
+        dt = time.perf_counter() - t0
+        best = max(best, res.updates_sent / dt)
+        print(f"  streaming path run {k + 1}: {res.updates_sent} updates ({res.payload_bytes:,} bytes) "
+              f"encoded, linked and written in {dt * 1e3:.1f} ms = {res.updates_sent / dt:,.0f} updates/s")
+    print(f"  streaming path best: {best:,.0f} updates/s (target >= 20,000)")
+    return best
+
+
+def bench_delays(traces: list[str], samples: int) -> None:
+    print(f"  {'trace':<18}{'mean Mbit/s':>12}{'2 KB p50':>10}{'p95':>9}{'raw frame p50':>15}{'p95':>10}   (ms)")
+    for name in traces:
+        link = make_link("trace", trace=name)
+        tr = link.server.trace
+        period_ns = tr.period_ms * 1_000_000
+        send = np.sort(np.random.default_rng(0).integers(0, period_ns, samples))
+        row = []
+        for size in (2048, 1_536_000):
+            d = np.array([link.transmit([t], [size]).delay_ns[0] for t in send]) / 1e6
+            row += [np.percentile(d, 50), np.percentile(d, 95)]
+        print(f"  {name:<18}{tr.mean_rate_bps / 1e6:>12.2f}{row[0]:>10.1f}{row[1]:>9.1f}{row[2]:>15.1f}{row[3]:>10.1f}")
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--only", choices=("sessions", "streaming", "delays"), default=None)
+    p.add_argument("--rooms", type=int, default=20, help="generated living rooms for the session benchmark")
+    p.add_argument("--building", type=int, default=36, help="rooms tiled into the streaming-path building")
+    p.add_argument("--repeats", type=int, default=3)
+    p.add_argument("--trace", default="verizon-lte-up", help="link of sections 1-2 (a trace-driven link)")
+    p.add_argument("--traces", default="verizon-lte-up,tmobile-lte-up,att-lte-up,tmobile-umts-up")
+    p.add_argument("--samples", type=int, default=400, help="send times per trace in the delay table")
+    args = p.parse_args(argv)
+    link = LinkConfig(model="trace", trace=args.trace, delay_ms=20.0)
+    with tempfile.TemporaryDirectory() as tmp:
+        out = Path(tmp)
+        if args.only in (None, "sessions", "streaming"):
+            from teleop_sim.world.asset_library import build_asset_database
+            from teleop_sim.world.rooms import generate_split
+
+            assets = build_asset_database(0)
+            n = max(args.rooms, args.building)
+            rooms = generate_split("livingroom", "test", n, 0, assets)
+            if args.only in (None, "sessions"):
+                print(f"1. sessions (link: trace {args.trace} + 20 ms):")
+                bench_sessions(rooms[: args.rooms], assets, link, out)
+            if args.only in (None, "streaming"):
+                print(f"2. streaming path (link: trace {args.trace} + 20 ms):")
+                bench_streaming(rooms[: args.building], assets, link, out, args.repeats)
+        if args.only in (None, "delays"):
+            print(f"3. delays on an empty link, {args.samples} send times spread over each trace:")
+            bench_delays([t for t in args.traces.split(",") if t], args.samples)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
