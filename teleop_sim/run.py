@@ -6,9 +6,10 @@ Stages (each resumable: existing logs and finished evaluation units are kept):
    rooms of each category (``generate_split(category, "test", n, seed)``).
 2. **record**: one session per room over the default link (``link``, a Verizon LTE uplink trace),
    plus ``sessions_per_other_link`` rooms per category over each of ``other_links`` (for the link
-   table), into ``WORK/logs`` (parallel processes).
+   table), and the same rooms in stress mode (``stress_rate_hz`` updates per second) on the default
+   link, into ``WORK/logs`` (parallel processes).
 3. **evaluate**: every method of ``methods`` on the default-link logs; ``other_link_methods`` on
-   the other links' logs; the noise sweep (every Appendix A.2 kind at every ``noise_rates`` rate)
+   the other links' logs; every method on the stress logs; the noise sweep (every Appendix A.2 kind at every ``noise_rates`` rate)
    of ``noise_method`` on the first ``noise_sessions`` rooms per category; into ``WORK/results``.
    A trained method whose checkpoint (``{method}-{category}.pt`` or ``{method}-all.pt``) is
    missing is skipped with a message, and the report says so.
@@ -60,6 +61,8 @@ class RunConfig:
         sessions_per_other_link: rooms per category recorded over each extra link.
         methods: methods evaluated on the default link.
         other_link_methods: methods evaluated on the extra links.
+        stress_rate_hz: robot stress mode (one update every 1/rate s) on the default link for
+            ``sessions_per_other_link`` rooms per category, evaluated with every method; 0 = none.
         noise_method: the method of the noise sweep (Table 5).
         noise_sessions: rooms per category in the noise sweep.
         noise_rates: rates of every noise kind.
@@ -80,6 +83,7 @@ class RunConfig:
     sessions_per_other_link: int = 1  # rooms per category over each extra link
     methods: tuple[str, ...] = DEFAULT_METHODS  # methods on the default link
     other_link_methods: tuple[str, ...] = ("incremental3d", "passthrough")  # methods on the extra links
+    stress_rate_hz: float = 100.0  # > 0: also record sessions_per_other_link rooms at this fixed send rate
     noise_method: str = "incremental3d"  # method of the noise sweep
     noise_sessions: int = 2  # rooms per category in the noise sweep
     noise_rates: tuple[float, ...] = PAPER_NOISE_RATES  # rates of each noise kind
@@ -109,6 +113,8 @@ class RunConfig:
         if self.noise_sessions > self.sessions_per_category:
             raise ValueError(f"noise_sessions ({self.noise_sessions}) must be <= sessions_per_category "
                              f"({self.sessions_per_category})")
+        if not self.stress_rate_hz >= 0:
+            raise ValueError(f"stress_rate_hz must be >= 0, got {self.stress_rate_hz}")
         if not self.methods:
             raise ValueError("methods must name at least one method, got none")
 
@@ -127,14 +133,15 @@ _ASSETS = {}
 
 
 def _record_one(args) -> str:
-    scene, path, link_name, seed, assets_dir = args
+    scene, path, link_name, seed, assets_dir, stress_hz = args
     from inc3d.assets import AssetDatabase
     from teleop_sim.link import LinkConfig
     from teleop_sim.record import SessionConfig, record_session
+    from teleop_sim.robot import RobotConfig
     if assets_dir not in _ASSETS:
         _ASSETS[assets_dir] = AssetDatabase.load(assets_dir)
-    record_session(scene, path, SessionConfig(link=LinkConfig(**LINKS[link_name])), seed=seed,
-                   assets=_ASSETS[assets_dir])
+    cfg = SessionConfig(link=LinkConfig(**LINKS[link_name]), robot=RobotConfig(stress_rate_hz=float(stress_hz)))
+    record_session(scene, path, cfg, seed=seed, assets=_ASSETS[assets_dir])
     return str(path)
 
 
@@ -188,19 +195,24 @@ def run_job(config: RunConfig, progress: bool = True) -> dict:
     say(f"[run] world: {len(assets)} assets, {sum(map(len, rooms.values()))} rooms ({stages['world']:.1f} s)")
 
     t = time.perf_counter()
-    jobs, main_logs, other_logs, noise_logs = [], [], [], []
+    jobs, main_logs, other_logs, noise_logs, stress_logs = [], [], [], [], []
     for ci, c in enumerate(config.categories):
         for i, scene in enumerate(rooms[c]):
             path = logs / f"{scene.scene_id}__{config.link}.mcap"
             main_logs.append(str(path))
             if i < config.noise_sessions:
                 noise_logs.append(str(path))
-            jobs.append((scene, path, config.link, _session_seed(config.seed, ci, i, 0), str(assets_dir)))
+            jobs.append((scene, path, config.link, _session_seed(config.seed, ci, i, 0), str(assets_dir), 0.0))
             if i < config.sessions_per_other_link:
                 for li, link in enumerate(config.other_links, start=1):
                     p = logs / f"{scene.scene_id}__{link}.mcap"
                     other_logs.append(str(p))
-                    jobs.append((scene, p, link, _session_seed(config.seed, ci, i, li), str(assets_dir)))
+                    jobs.append((scene, p, link, _session_seed(config.seed, ci, i, li), str(assets_dir), 0.0))
+                if config.stress_rate_hz > 0:
+                    p = logs / f"{scene.scene_id}__{config.link}__stress{config.stress_rate_hz:g}hz.mcap"
+                    stress_logs.append(str(p))
+                    jobs.append((scene, p, config.link, _session_seed(config.seed, ci, i, 99), str(assets_dir),
+                                 config.stress_rate_hz))
     todo = [j for j in jobs if not Path(j[1]).is_file()]
     n_workers = min(config.workers or os.cpu_count() or 1, max(len(todo), 1))
     if n_workers <= 1 or len(todo) <= 1:
@@ -229,9 +241,11 @@ def run_job(config: RunConfig, progress: bool = True) -> dict:
     other_methods = [m for m in config.other_link_methods if m in methods]
     if other_logs and other_methods:
         failed.update(run_sweep(SweepConfig(other_logs, other_methods, **common)).failed)
+    if stress_logs:
+        failed.update(run_sweep(SweepConfig(stress_logs, methods, **common)).failed)
     stages["evaluate_links"] = time.perf_counter() - t
-    say(f"[run] other links: {len(other_logs)} sessions x {len(other_methods)} methods "
-        f"({stages['evaluate_links']:.1f} s)")
+    say(f"[run] other links: {len(other_logs)} sessions x {len(other_methods)} methods, stress "
+        f"{len(stress_logs)} sessions x {len(methods)} methods ({stages['evaluate_links']:.1f} s)")
 
     t = time.perf_counter()
     noise_method = config.noise_method if config.noise_method in methods else methods[0]

@@ -22,17 +22,19 @@ def quick(tmp_path_factory):
 def test_quick_run_writes_logs_results_and_report(quick):
     cfg, record = quick
     work = Path(cfg.work_dir)
-    assert len(list((work / "logs").glob("*.mcap"))) == 3  # 2 rooms on the default link + 1 on wifi
+    # 2 rooms on the default link, 1 on wifi, 1 in stress mode on the default link
+    assert len(list((work / "logs").glob("*.mcap"))) == 4
     assert "passthrough" in record["methods"] and not record["failed_units"]
     assert set(record["stages_s"]) == {"world", "record", "evaluate", "evaluate_links", "noise_sweep", "report"}
     run = json.loads((work / "results" / "run.json").read_text())
     assert run["elapsed_s"] == record["elapsed_s"] and run["default_link"] == "verizon-lte-up"
     units = list((work / "results" / "units").iterdir())
-    # 2 sessions x methods, 1 extra-link session x its methods, 1 session x 4 kinds x 2 rates
+    # 2 sessions x methods, 1 extra-link session x its methods, 1 stress session x methods,
+    # 1 session x 4 kinds x 2 rates
     n_other = len([m for m in cfg.other_link_methods if m in record["methods"]])
-    assert len(units) == 2 * len(record["methods"]) + n_other + 8
+    assert len(units) == 3 * len(record["methods"]) + n_other + 8
     text = Path(record["report"]).read_text()
-    for title in ("Table 1", "Table 2", "Table 3", "Table 5", "Link comparison", "Provenance"):
+    for title in ("Table 1", "Table 2", "Table 3", "Table 5", "Link comparison", "Stress test", "Provenance"):
         assert f"## {title}" in text
     assert "verizon-lte-up" in text and "rgbd_raw" in text and "took" in text
     for m in record["skipped_methods"]:

@@ -88,8 +88,12 @@ class SessionData:
 
     @property
     def link(self) -> str:
-        """Short link label: ``ideal``, the trace name, or ``netem-<rate>mbps-<delay>ms[-<loss>]``."""
-        return link_label(self.config.get("link", "unknown"))
+        """Short link label: ``ideal``, the trace name, or ``netem-<rate>mbps-<delay>ms[-<loss>]``;
+        ``@<rate>Hz`` is appended for a robot in stress mode (fixed send rate)."""
+        label = link_label(self.config.get("link", "unknown"))
+        robot = self.config.get("robot")
+        rate = float(robot.get("stress_rate_hz", 0) or 0) if isinstance(robot, dict) else 0.0
+        return f"{label}@{rate:g}Hz" if rate > 0 else label
 
 
 def link_label(link) -> str:

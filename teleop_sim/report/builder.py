@@ -126,6 +126,12 @@ def build_report(results_dir: str | os.PathLike, name: str, reports_root: str | 
                           "(the comparison streams are recorded in each log on a copy of the link). "
                           "For the scene-graph stream the latency is end to end (robot send to placed meshes); "
                           "for the comparison streams it is delivery only (send to arrival), before any decoding."))
+    st = tables.stress_table(all_sessions)
+    if not st.empty:
+        parts.append(_section("Stress test: fixed send rate", tables.markdown(st, 2),
+                              "The robot sends one update every 1/rate s regardless of walking (stress mode), "
+                              "updates are handed over at arrival (realtime pacing): a method slower than the "
+                              "send rate falls behind, and its queueing delay and latency grow."))
     if len(updates):
         figures.latency_figure(updates, out / "latency_cdf.png")
         parts.append("![latency](latency_cdf.png)\n\n")

@@ -231,6 +231,26 @@ def link_table(sessions: pd.DataFrame, units: list[dict], method: str = "increme
     return pd.DataFrame(rows)
 
 
+def stress_table(sessions: pd.DataFrame) -> pd.DataFrame:
+    """Stress test: robots sending at a fixed rate (links labelled ``...@<rate>Hz``), realtime pacing.
+
+    Per link and method: the send rate, the rate placed scenes came out, compute time, the mean
+    queueing delay and the end-to-end latency p50/p95. A method slower than the send rate queues.
+    """
+    s = _clean(sessions)
+    s = s[s["link"].astype(str).str.contains("@") & (s["pacing"] == "realtime")]
+    rows = []
+    for link in sorted(s["link"].unique()):
+        for m in _order(s[s["link"] == link]["method"]):
+            g = s[(s["link"] == link) & (s["method"] == m)]
+            rows.append({"link": link, "method": label(m), "sessions": len(g),
+                         "send rate Hz": float(str(link).rsplit("@", 1)[1].rstrip("Hz")),
+                         "output rate Hz": g["update_rate_hz"].mean(), "compute ms": 1e3 * g["compute_s_mean"].mean(),
+                         "queue ms": g["queue_ms_mean"].mean(), "latency p50 ms": g["latency_ms_p50"].mean(),
+                         "latency p95 ms": g["latency_ms_p95"].mean()})
+    return pd.DataFrame(rows)
+
+
 def paper_table(sessions: pd.DataFrame, objects: pd.DataFrame) -> pd.DataFrame:
     """Our headline numbers beside the paper's published ones (other data and hardware)."""
     from teleop_sim.report.paper import PAPER
