@@ -154,3 +154,15 @@ def test_asset_extents_mode(db):
             continue  # a lamp standing on something may be narrowed to its base
         ratio = o.box.size / db[o.asset_id].extents
         assert np.allclose(ratio, ratio[0])  # one per-room scale of the native extents
+
+
+def test_with_the_procedural_asset_library():
+    from teleop_sim.world.asset_library import build_asset_database
+
+    lib = build_asset_database(0, per_class=1)
+    for cat in ("bedroom", "livingroom", "diningroom"):
+        for s in generate_split(cat, "val", 4, 0, lib):
+            assert CATEGORY_SPECS[cat].min_objects <= len(s) <= CATEGORY_SPECS[cat].max_objects
+            for i, a in enumerate(s.objects):
+                assert lib[a.asset_id].cls == a.cls and inside_floor(a.box, s.floor)
+                assert not any(boxes_interpenetrate(a.box, b.box) for b in s.objects[i + 1:])

@@ -1,6 +1,7 @@
 """`teleop-sim world` / `world-stats`: files per split, same bytes for the same seed, round trip."""
 
 import hashlib
+import math
 import json
 from pathlib import Path
 
@@ -91,3 +92,19 @@ def test_cli_end_to_end(tmp_path, capsys):
     assert (out / "relationships_bedroom_val.json").is_file() and (out / "draw" / "bedroom-train-00000.png").is_file()
     assert main(["world-stats", str(out)]) == 0
     assert "| bedroom | 4 |" in capsys.readouterr().out
+
+
+def test_room_stats_on_a_hand_made_room():
+    from inc3d.graph import Box, Scene, SceneObject
+    from teleop_sim.world.stats import room_stats
+
+    objs = [SceneObject(0, "double_bed", Box([0, 0, 0.5], [2.2, 2.0, 1.0])),
+            SceneObject(1, "nightstand", Box([-0.8, 1.3, 0.3], [0.4, 0.5, 0.6])),
+            SceneObject(2, "nightstand", Box([-0.8, -1.4, 0.3], [0.4, 0.5, 0.6])),
+            SceneObject(3, "chair", Box([1.5, 1.5, 0.4], [0.5, 0.5, 0.8], math.pi / 4))]
+    st = room_stats([Scene("b", "bedroom", objs, [], [-2, -2, 2, 2])])
+    g = st["regularities"]
+    assert g["yaw_on_grid"] == 0.75 and g["bedrooms_with_two_nightstands"] == 1
+    assert g["nightstand_pair_diff_median_cm"] == pytest.approx(100 * (np.hypot(0.8, 1.4) - np.hypot(0.8, 1.3)))
+    assert st["rooms"]["bedroom"]["objects_median"] == 4 and st["class_means"]["bedroom"]["nightstand"] == 2
+    assert st["sizes"]["bed"]["median"] == pytest.approx([2.0, 1.0, 2.2])  # width x height x depth

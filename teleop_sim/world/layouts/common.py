@@ -188,8 +188,9 @@ class Placer:
         return size, recs[int(np.argmin(err))]
 
     # -- placement -------------------------------------------------------------------------------
-    def free(self, box: Box, ignore: tuple[int, ...] = ()) -> bool:
-        """True when ``box`` lies inside the room and keeps clearance to every placed box."""
+    def free(self, box: Box, ignore: tuple[int, ...] = (), extra: tuple[Box, ...] = ()) -> bool:
+        """True when ``box`` lies inside the room and keeps clearance to every placed box (except
+        the indices in ``ignore``), to the reserved volumes and to the boxes in ``extra``."""
         x0, y0, x1, y1 = self.floor
         if box.bottom < -TOUCH_TOLERANCE or box.top > self.ceiling + TOUCH_TOLERANCE:
             return False
@@ -197,7 +198,7 @@ class Placer:
         if fp[:, 0].min() < x0 or fp[:, 0].max() > x1 or fp[:, 1].min() < y0 or fp[:, 1].max() > y1:
             return False
         r = 0.5 * math.hypot(box.size[0], box.size[1])
-        others = [it.box for i, it in enumerate(self.items) if i not in ignore] + self.reserved
+        others = [it.box for i, it in enumerate(self.items) if i not in ignore] + self.reserved + list(extra)
         for o in others:
             if min(box.top, o.top) - max(box.bottom, o.bottom) <= TOUCH_TOLERANCE:
                 continue
@@ -227,15 +228,7 @@ class Placer:
     def all_free(self, boxes: list[Box]) -> bool:
         """True when every box is free against the placed ones and the boxes keep clearance among
         themselves (vertically stacked boxes excepted)."""
-        start = len(self.items)
-        try:
-            for b in boxes:
-                if not self.free(b):
-                    return False
-                self.items.append(Item("_probe", b, None))  # type: ignore[arg-type]  # removed below
-            return True
-        finally:
-            del self.items[start:]
+        return all(self.free(b, extra=tuple(boxes[:k])) for k, b in enumerate(boxes))
 
     def wall_box(self, k: int, along: float, size: np.ndarray, wall_gap: float, z_bottom: float = 0.0) -> Box:
         """Box with its back against wall ``k`` (front facing into the room), ``along`` metres from
