@@ -48,7 +48,7 @@ def test_tiny_run_is_byte_identical_and_round_trips(tmp_path, db):
         assert sorted(s.relations) == sorted(d.relations)
         np.testing.assert_allclose([o.box.centre for o in s.objects], [o.box.centre for o in d.objects], atol=1e-4)
         assert [o.asset_id for o in s.objects] == [o.asset_id for o in d.objects]
-    manifest = json.loads((tmp_path / "a" / "world.json").read_text())
+    manifest = json.loads((tmp_path / "a" / "world_diningroom.json").read_text())
     assert manifest["format"] == "teleop-sim-world" and manifest["splits"]["val"] == 1
     other = run_world(WorldConfig(out=str(tmp_path / "c"), category="diningroom", rooms=4, seed=4), assets=db,
                       log=QUIET)

@@ -5,7 +5,7 @@
     DIR/assets/                                   the asset database (index.json, meshes/*.ply)
     DIR/relationships_{category}_{split}.json     SG-FRONT layout, for split in train, val, test
     DIR/obj_boxes_{category}_{split}.json
-    DIR/world.json                                manifest: format, version, config, room counts
+    DIR/world_{category}.json                     manifest: format, version, config, room counts
     DIR/draw/{scene_id}.png                       with --draw N: the first N train rooms, numbered
                                                   by insertion step
 
@@ -110,9 +110,10 @@ def run_world(config: WorldConfig, assets: AssetDatabase | None = None, log=prin
         log(f"drew {min(int(config.draw), len(train))} rooms to {out / 'draw'}")
     manifest = {"format": MANIFEST_FORMAT, "version": MANIFEST_VERSION, "config": asdict(config) | {"out": None},
                 "splits": sizes, "assets": len(assets)}
-    tmp = out / "world.json.tmp"
+    manifest_path = out / f"world_{config.category}.json"  # one per category: categories may share DIR
+    tmp = manifest_path.with_suffix(".json.tmp")
     tmp.write_text(json.dumps(manifest, indent=1, sort_keys=True))
-    os.replace(tmp, out / "world.json")
+    os.replace(tmp, manifest_path)
     ms = 1000 * gen_s / max(n_rooms, 1)
     log(f"{n_rooms} rooms in {gen_s:.2f} s ({ms:.1f} ms per room); assets in {out / 'assets'}")
     return {"paths": written, "splits": sizes, "ms_per_room": ms}
