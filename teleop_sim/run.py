@@ -73,6 +73,9 @@ class RunConfig:
         reports_root / report_name: the report goes to ``reports_root/report_name``.
         checkpoint_dir: trained methods' checkpoints.
         workers: local worker processes (None: one per CPU).
+        timing_workers: worker processes of the default-link sweep whose compute times fill Table 1.
+        foxglove: write ``WORK/results/foxglove/<session>__<method>.mcap`` for the first room of
+            each category.
         quick: marks the tiny variant (recorded in run.json).
     """
 
@@ -95,6 +98,8 @@ class RunConfig:
     report_name: str = "default"  # report directory name
     checkpoint_dir: str = "checkpoints"  # checkpoints of the trained methods
     workers: int | None = None  # local processes (None = CPU count)
+    timing_workers: int = 1  # processes for the default-link sweep that Table 1 times (1 = no self-contention)
+    foxglove: bool = True  # Foxglove MCAP of the first room of each category, every method
     quick: bool = False  # the tiny variant
 
     def __post_init__(self):
@@ -195,11 +200,13 @@ def run_job(config: RunConfig, progress: bool = True) -> dict:
     say(f"[run] world: {len(assets)} assets, {sum(map(len, rooms.values()))} rooms ({stages['world']:.1f} s)")
 
     t = time.perf_counter()
-    jobs, main_logs, other_logs, noise_logs, stress_logs = [], [], [], [], []
+    jobs, main_logs, other_logs, noise_logs, stress_logs, fox_logs = [], [], [], [], [], []
     for ci, c in enumerate(config.categories):
         for i, scene in enumerate(rooms[c]):
             path = logs / f"{scene.scene_id}__{config.link}.mcap"
             main_logs.append(str(path))
+            if i == 0:
+                fox_logs.append(str(path))
             if i < config.noise_sessions:
                 noise_logs.append(str(path))
             jobs.append((scene, path, config.link, _session_seed(config.seed, ci, i, 0), str(assets_dir), 0.0))
@@ -233,7 +240,12 @@ def run_job(config: RunConfig, progress: bool = True) -> dict:
     common = dict(out_dir=results, eval=ev, assets_dir=str(assets_dir), checkpoint_dir=config.checkpoint_dir,
                   workers=config.workers)
     t = time.perf_counter()
-    failed = dict(run_sweep(SweepConfig(main_logs, methods, **common)).failed)
+    # Table 1 timings: the default-link sweep runs on timing_workers processes (1: no contention
+    # between our own workers); the first room of each category also gets a Foxglove export.
+    timed = {**common, "workers": config.timing_workers}
+    fox = fox_logs
+    failed = dict(run_sweep(SweepConfig(fox, methods, foxglove=config.foxglove, **timed)).failed)
+    failed.update(run_sweep(SweepConfig(main_logs, methods, **timed)).failed)
     stages["evaluate"] = time.perf_counter() - t
     say(f"[run] evaluate: {len(main_logs)} sessions x {len(methods)} methods ({stages['evaluate']:.1f} s)")
 

@@ -138,7 +138,12 @@ def build_report(results_dir: str | os.PathLike, name: str, reports_root: str | 
 
     pics = []
     methods = tables._order(clean["method"])
-    for sid in sorted(clean["session"].unique())[:n_scenes]:
+    by_room: dict[str, list[str]] = {}
+    for sid, room in sorted(set(zip(clean["session"], clean["room_type"]))):
+        by_room.setdefault(room, []).append(sid)
+    picks = [sids[k] for k in range(max(map(len, by_room.values()), default=0))
+             for sids in by_room.values() if k < len(sids)][:n_scenes]  # round robin over room types
+    for sid in picks:
         fn = f"topdown_{sid}.png".replace("/", "_")
         figures.topdown_figure(objects, sid, methods, out / fn)
         pics.append(f"![{sid}]({fn})")
@@ -188,7 +193,8 @@ def _provenance(units: list[dict], summary: dict, run: dict, machine: dict) -> s
     lines = [f"- results git commit: `{summary.get('git_commit', 'unknown')}`; report built at `{git_commit()}`",
              f"- machine: {json.dumps(machine, sort_keys=True)}",
              f"- sessions: {len({u['summary']['session'] for u in units})} ({', '.join(rooms)}); links: {', '.join(links)}",
-             f"- session seeds: {', '.join(seeds)}",
+             f"- session seeds ({len(seeds)}): {', '.join(seeds[:8])}{', ...' if len(seeds) > 8 else ''} "
+             "(each unit's `session.json` keeps its session's full config)",
              f"- recorder versions: {json.dumps(versions, sort_keys=True) if versions else 'not recorded'}",
              f"- evaluation config: `{json.dumps(units[0].get('eval', {}), sort_keys=True) if units else '{}'}`"]
     if run:
