@@ -14,7 +14,7 @@ import math
 import numpy as np
 
 from teleop_sim.world.layouts.common import Placer, RestartRoom
-from teleop_sim.world.layouts.furniture import desk_with_chair, side_pair, table_with_seat
+from teleop_sim.world.layouts.furniture import desk_with_chair, table_with_seat
 
 BED_CLASSES = {"double_bed": 0.92, "single_bed": 0.05, "kids_bed": 0.03}
 
