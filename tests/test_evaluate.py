@@ -337,3 +337,40 @@ def test_log_round_trip_and_truncated_log_yields_complete_part(tmp_path, assets_
     (tmp_path / "junk.mcap").write_bytes(b"not an mcap file at all")
     with pytest.raises(EvaluationError, match="nothing usable in log .*junk.mcap"):
         load_session(tmp_path / "junk.mcap")
+
+
+def test_malformed_message_is_counted_and_skipped(tmp_path):
+    from teleop_sim.evaluate import RecoveredLogWarning, load_session
+    from teleop_sim.log import SessionWriter, encode_scene, encode_update, topics
+    ses = _session()
+    md = {"format": topics.FORMAT_NAME, "format_version": str(topics.FORMAT_VERSION), "scene_id": "room-0",
+          "room_type": "diningroom", "source": "test", "seed": "1", "link": json.dumps({"model": "ideal"}),
+          "noise": "{}", "robot": "{}", "streams": "[]", "versions": "{}"}
+    with SessionWriter(tmp_path / "bad.mcap") as w:
+        w.write_metadata(md)
+        w.write(topics.GROUND_TRUTH, encode_scene(ses.ground_truth), 0, 0)
+        for a in ses.arrivals:
+            data = b"{not json" if a.sequence == 1 else encode_update(a.update, a.sequence, a.send_time_ns)
+            w.write(topics.UPDATES, data, log_time_ns=a.arrival_time_ns, publish_time_ns=a.send_time_ns,
+                    sequence=a.sequence)
+    with pytest.warns(RecoveredLogWarning, match="recovered 2 updates .* 1 malformed"):
+        got = load_session(tmp_path / "bad.mcap")
+    assert [a.sequence for a in got.arrivals] == [0, 2] and got.problems == 1
+
+
+def test_cli_evaluate_with_registered_passthrough(tmp_path, assets_dir):
+    from teleop_sim.cli import main as cli_main
+    _write_log(tmp_path / "a.mcap")
+    out = tmp_path / "res"
+    rc = cli_main(["evaluate", str(tmp_path), "--methods", "passthrough", "--out", str(out), "--assets", assets_dir,
+                   "--workers", "0", "--points", "100", "--noise", "none", "--noise", "missing_node:0.4",
+                   "--foxglove"])
+    assert rc == 0
+    s = read_results(out)["sessions"].set_index("noise")
+    assert s.loc["none", "fscore"] == 1.0 and s.loc["none", "e_pos_cm"] == 0.0  # zero noise, ideal link
+    assert s.loc["missing_node-0.40", "n_missing"] == 2
+    assert (out / "foxglove" / "a__passthrough.mcap").is_file()
+    assert cli_main(["evaluate", str(tmp_path / "nothing.mcap"), "--methods", "passthrough", "--out", str(out),
+                     "--workers", "0"]) == 2
+    assert cli_main(["evaluate", str(tmp_path), "--methods", "nope", "--out", str(tmp_path / "r2"),
+                     "--assets", assets_dir, "--workers", "0"]) == 2
