@@ -188,3 +188,16 @@ def test_decode_update_rejects_bad_relation():
     d["new_relations"] = [[0, 99, 1]]
     with pytest.raises(ValueError, match="predicate index must be in"):
         decode_update(d)
+
+
+def test_docs_embed_the_schemas_exactly():
+    import re
+    from pathlib import Path
+
+    text = (Path(__file__).resolve().parents[1] / "docs" / "log_format.md").read_text()
+    blocks = dict(re.findall(r"### (teleop_sim\.\w+)\n\n```json\n(.*?)\n```", text, flags=re.S))
+    assert set(blocks) == set(SCHEMAS)
+    for name, schema in SCHEMAS.items():
+        assert json.loads(blocks[name]) == schema, f"docs/log_format.md is out of date for {name}"
+    for topic in topics.TOPICS:
+        assert f"`{topic}`" in text

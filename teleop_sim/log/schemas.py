@@ -173,7 +173,13 @@ def _objects_to_json(objects: Sequence[SceneObject]) -> list[dict]:
     """Encode objects with vectorised rounding (one numpy call per update, not per float)."""
     if not objects:
         return []
-    boxes = np.round(np.array([[*o.box.centre, *o.box.size, o.box.yaw] for o in objects]), FLOAT_DECIMALS)
+    boxes = np.empty((len(objects), 7))
+    for i, o in enumerate(objects):
+        b = o.box
+        boxes[i, :3] = b.centre
+        boxes[i, 3:6] = b.size
+        boxes[i, 6] = b.yaw
+    boxes = np.round(boxes, FLOAT_DECIMALS)
     feats = [o.shape_feature for o in objects]
     try:  # the common case: every object has a feature of one length
         farr = np.round(np.array(feats, dtype=np.float64), FLOAT_DECIMALS)
