@@ -31,7 +31,8 @@ internal seed, so one mesh always gives the same bytes. Moments, normal fraction
 exact (closed-form per triangle). The four groups have comparable ranges, so plain L2 retrieval
 weighs occupancy (most of the dimensions) and global proportions together.
 
-Cost: about 2-4 ms for a mesh of a few thousand faces (8192 samples) on one CPU core.
+Cost: median 2.6 ms, at most about 5 ms, for the library meshes (up to ~1300 faces; 8192
+samples) on one CPU core.
 """
 
 from __future__ import annotations

@@ -33,7 +33,7 @@ from inc3d.shape_features import compute_shape_feature
 from inc3d.vocab import FINE_TO_COARSE
 from teleop_sim.world.meshes import Family, beds, lighting, seating, shelving, storage, tables
 
-#: Fine classes the synthetic world places; each has a family of at least 8 shapes.
+#: Fine classes the synthetic world places; each has a family of 10 structural variants.
 WORLD_CLASSES: tuple[str, ...] = (
     "double_bed", "single_bed", "nightstand", "wardrobe", "desk", "chair", "lamp", "pendant_lamp",
     "sofa", "armchair", "coffee_table", "corner_side_table", "tv_stand", "bookshelf", "shelf",
@@ -48,7 +48,7 @@ N_STYLES = 6
 N_MATERIALS = 8
 
 #: Assets per class built by default: None = one per structural variant of the class's family
-#: (8 to 10), so that every default asset has a structure of its own.
+#: (10 for every family), so that every default asset has a structure of its own.
 DEFAULT_PER_CLASS: int | None = None
 
 FAMILIES: dict[str, Family] = {}

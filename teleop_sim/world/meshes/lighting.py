@@ -173,6 +173,7 @@ def pendant_lamp(rng, v):
 CEILING_VARIANTS = (
     "flat disc", "flush dome", "flush drum", "ring on three short stems", "square panel",
     "semi-flush bowl on a short rod", "spot bar: three cylinders on a plate", "sputnik: sphere with radiating rods",
+    "flush cone (frustum narrowing downwards)", "three tiered discs",
 )
 
 
@@ -214,6 +215,12 @@ def ceiling_lamp(rng, v):
             tip[2] = min(tip[2], drop - 0.05)
             parts += [rod([0, 0, -drop], [tip[0], tip[1], -drop + tip[2]], 0.006, 4),
                       sphere([tip[0], tip[1], -drop + tip[2]], 0.025, 1)]
+    elif v == 8:
+        parts = [frustum(0, 0, -h * 2.5, 0.0, r * 0.3, r, 32, cap_bottom=True, cap_top=True)]
+    elif v == 9:
+        parts = [vcyl(0, 0, -h * 2.2, 0.0, 0.015, 8)]
+        for k in range(3):
+            parts.append(disc(0, 0, -(k + 1) * h * 0.7, -(k + 1) * h * 0.7 + 0.02, r * (1 - 0.25 * k), sections=32))
     else:
         raise ValueError(f"ceiling_lamp variant {v} out of range")
     return join(parts)

@@ -149,7 +149,8 @@ STOOL_SPECS = (
 DRESSING_CHAIR_SPECS = (
     ("low", "round", False, True), ("curved", "tapered", False, False), ("none", "drum", False, True),
     ("solid", "splayed", False, False), ("low", "cross", False, False), ("frame", "square", False, False),
-    ("none", "three", False, True), ("curved", "pedestal", False, True),
+    ("none", "three", False, True), ("curved", "pedestal", False, True), ("slat_v", "round", False, False),
+    ("spindle", "splayed", False, True),
 )
 
 

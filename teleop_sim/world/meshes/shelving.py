@@ -8,7 +8,7 @@ from __future__ import annotations
 import numpy as np
 
 from teleop_sim.world.meshes import Family
-from teleop_sim.world.meshes.parts import block, disc, join, rod, vcyl
+from teleop_sim.world.meshes.parts import block, disc, join, legs4, rod, vcyl
 from teleop_sim.world.meshes.storage import PANEL, carcass_base, closed_unit, front_panels, open_unit
 
 # -- bookshelf and shelf ----------------------------------------------------------------------
@@ -134,7 +134,8 @@ WINE_CABINET_VARIANTS = (
     "bottle grid of small cubbies", "two doors above a bottle grid", "bottle grid beside open shelves",
     "rack of horizontal bottle rails on a frame", "glass-door cabinet (framed panels), plinth",
     "low wine sideboard: bottle grid between two doors", "diamond rack: crossed boards in a carcass",
-    "stemware: open top shelf over drawers and a bottle grid",
+    "stemware: open top shelf over drawers and a bottle grid", "wine bar: bottle grid on tall legs",
+    "round tower rack: rods around discs",
 )
 
 
@@ -200,6 +201,18 @@ def wine_cabinet(rng, v):
         for k in range(int(rng.integers(3, 6))):  # glass racks hanging under the top
             y = -w / 2 + (k + 1) * w / 6
             parts.append(block(-d / 2 + 0.02, d / 2 - 0.02, y - 0.01, y + 0.01, h - 0.06, h - 0.02))
+    elif v == 8:
+        leg_h = h * rng.uniform(0.4, 0.55)
+        parts = legs4(-d / 2, d / 2, -w / 2, w / 2, 0.0, leg_h, 0.04, "square", 0.02)
+        parts += _bottle_grid(d, -w / 2, w / 2, leg_h, h, cell, rng)
+    elif v == 9:
+        r = min(d, w) / 2 + 0.1
+        n = int(rng.integers(8, 13))
+        parts = [vcyl(r * np.cos(a), r * np.sin(a), 0.0, h, 0.012, 6) for a in np.linspace(0, 2 * np.pi, n, endpoint=False)]
+        n_discs = int(rng.integers(5, 9))
+        for k in range(n_discs):
+            z = k * (h - 0.02) / (n_discs - 1)
+            parts.append(disc(0, 0, z, z + 0.02, r, sections=24))
     else:
         raise ValueError(f"wine_cabinet variant {v} out of range")
     return join(parts)

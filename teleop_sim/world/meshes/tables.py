@@ -221,6 +221,7 @@ CONSOLE_SPECS = (
 ROUND_END_SPECS = (
     ("round", "pedestal", ()), ("round", "three", ()), ("round", "tapered", ()), ("round", "block", ()),
     ("round", "square", ("shelf",)), ("round", "x", ()), ("round", "double_pedestal", ()), ("round", "splayed", ("shelf",)),
+    ("round", "pedestal", ("shelf",)), ("round", "panel_ends", ("shelf",)),
 )
 
 
@@ -235,7 +236,8 @@ def round_end_table(rng, variant):
 DRESSING_VARIANTS = (
     "legs, rectangular mirror", "legs, round mirror", "drawer pedestal, tri-fold mirror", "drawer row, no mirror",
     "panel ends, tall mirror", "two pedestals, arched (stepped) mirror", "open shelf below, round mirror",
-    "console legs, mirror with side shelves",
+    "console legs, mirror with side shelves", "round top on a pedestal, round mirror",
+    "legs and low shelf, tall mirror with side lights",
 )
 
 
@@ -267,6 +269,12 @@ def _mirror(kind: str, x0: float, w: float, z0: float, rng) -> list:
             out += [block(x0, x0 + 0.18, y0, y1, z0 + k * mh / 3, z0 + k * mh / 3 + 0.02) for k in range(3)]
             out.append(block(x0, x0 + 0.18, y1 - 0.02 if s_ > 0 else y0, y1 if s_ > 0 else y0 + 0.02, z0, z0 + mh * 0.7))
         return out
+    if kind == "lights":
+        mh = rng.uniform(0.7, 0.9)
+        out = [block(x0, x0 + 0.03, -w * 0.3, w * 0.3, z0, z0 + mh)]
+        for y in (-w * 0.36, w * 0.36):
+            out += [vcyl(x0 + 0.05, y, z0 + 0.1, z0 + mh * 0.9, 0.025, 10), block(x0, x0 + 0.05, y - 0.015, y + 0.015, z0, z0 + 0.1)]
+        return out
     raise ValueError(f"unknown mirror {kind!r}")
 
 
@@ -275,7 +283,7 @@ def dressing_table(rng, variant):
     tt = 0.03
     hd, hw, z1 = d / 2, w / 2, h - tt
     parts = [block(-hd, hd, -hw, hw, z1, h)]
-    mirror = ("rect", "round", "trifold", None, "tall", "arched", "round", "shelves")[variant]
+    mirror = ("rect", "round", "trifold", None, "tall", "arched", "round", "shelves", "round", "lights")[variant]
     if variant in (0, 1, 7):
         parts += legs4(-hd, hd, -hw, hw, 0.0, z1, 0.04, "tapered" if variant == 1 else "square", 0.02)
         parts.append(block(-hd + 0.02, hd - 0.02, -hw + 0.05, hw - 0.05, z1 - 0.12, z1))
@@ -293,9 +301,15 @@ def dressing_table(rng, variant):
     elif variant == 5:
         parts += _pedestal_box(-hd + 0.02, hd - 0.02, -hw + 0.02, -hw + 0.32, z1, 3)
         parts += _pedestal_box(-hd + 0.02, hd - 0.02, hw - 0.32, hw - 0.02, z1, 3)
-    elif variant == 6:
-        parts += legs4(-hd, hd, -hw, hw, 0.0, z1, 0.04, "round", 0.02)
+    elif variant in (6, 9):
+        parts += legs4(-hd, hd, -hw, hw, 0.0, z1, 0.04, "round" if variant == 6 else "square", 0.02)
         parts.append(block(-hd + 0.03, hd - 0.03, -hw + 0.03, hw - 0.03, 0.12, 0.145))
+    elif variant == 8:
+        w = min(w, 0.9)
+        hw = w / 2
+        parts = [disc(0, 0, z1, h, hw, sections=32), disc(0, 0, 0.0, 0.04, hw * 0.6), vcyl(0, 0, 0.04, z1, 0.06, 16)]
+        parts += _mirror("round", -hd, w, h, rng)
+        return join(parts)
     else:
         raise ValueError(f"dressing_table variant {variant} out of range")
     if mirror:
