@@ -59,6 +59,7 @@ def tile_rooms(rooms: list[Scene], gap: float = 3.0) -> Scene:
 
 
 def bench_sessions(rooms, assets, link: LinkConfig, out: Path) -> None:
+    record_session(rooms[0], out / "warmup.mcap", SessionConfig(link=link), 0, assets)  # imports, trace load
     for label, streams in (("without streams", ()), ("with 3 comparison streams", None)):
         cfg = SessionConfig(link=link) if streams is None else SessionConfig(link=link, streams=streams)
         t0 = time.perf_counter()

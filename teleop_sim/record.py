@@ -202,7 +202,8 @@ def record_sessions(scenes: list[Scene], out_dir: str | Path, config: SessionCon
     results = []
     for i, scene in enumerate(tqdm(scenes, desc="record", unit="session", disable=not progress)):
         s = int(np.random.SeedSequence([int(seed), i]).generate_state(1, dtype=np.uint32)[0])
-        path = out_dir / f"{scene.scene_id}__{link_tag(config.link)}__s{seed}.mcap"
+        name = re.sub(r"[^A-Za-z0-9._-]+", "-", scene.scene_id)
+        path = out_dir / f"{name}__{link_tag(config.link)}__s{seed}.mcap"
         results.append(record_session(scene, path, config, s, assets, source))
     return results
 
