@@ -69,6 +69,8 @@ class EvalConfig:
         seed: seed of the surface sampling and of the noise draws.
         torch_threads: torch intra-op threads during playback (1 = the paper's one-thread timing).
         keep_trace: keep the scene after each update (needed for the Foxglove export).
+        warmup: before timing, apply the session's first update once untimed, then ``reset``
+            (first-call costs of a fresh process stay out of the per-update times).
     """
 
     pacing: str = "realtime"  # realtime: handed over at arrival; afap: back to back
@@ -78,6 +80,7 @@ class EvalConfig:
     seed: int = 0  # sampling and noise seed
     torch_threads: int = 1  # torch threads while timing
     keep_trace: bool = False  # keep per-update scenes (Foxglove export)
+    warmup: bool = True  # one untimed apply of the first update, then reset
 
     def __post_init__(self):
         if self.pacing not in PACINGS:
@@ -175,6 +178,10 @@ def evaluate_session(session: SessionData, generator, method: str, assets: Asset
     except ImportError:  # pragma: no cover - torch is a dependency
         pass
     try:
+        if config.warmup:
+            first = next((u for u in noisy.updates if u.new_objects), None)
+            if first is not None:  # untimed: first-call costs (allocations, lazy loads) stay out
+                _place(list(generator.apply(first)), assets)
         generator.reset(gt.scene_id)
         rows, trace, meshes = [], [], {}
         prev_finish = None

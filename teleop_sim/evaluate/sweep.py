@@ -194,7 +194,10 @@ def resolve_assets(assets_dir: str | None, session_config: dict) -> AssetDatabas
     if where and Path(where, "index.json").is_file():
         key = str(Path(where).resolve())
         if key not in _ASSETS:
-            _ASSETS[key] = AssetDatabase.load(where)
+            db = AssetDatabase.load(where)
+            for rec in db.records:  # preload: mesh file reads must not count as compute time
+                db.mesh(rec.asset_id)
+            _ASSETS[key] = db
         return _ASSETS[key]
     if assets_dir:
         raise EvaluationError(f"no asset database at {assets_dir} (expected {Path(assets_dir, 'index.json')})")
