@@ -41,9 +41,9 @@ REAL_P10_P90 = {
 
 @pytest.fixture(scope="module")
 def built():
-    t = time.perf_counter()
+    t = time.process_time()  # CPU time: robust to other jobs on a shared machine
     db = build_asset_database(seed=0)
-    return db, time.perf_counter() - t
+    return db, time.process_time() - t
 
 
 @pytest.fixture(scope="module")
@@ -74,7 +74,7 @@ def test_classes_and_counts(db, built):
         for i, r in enumerate(recs):
             assert r.asset_id == asset_id(cls, i) and re.fullmatch(rf"{cls}-\d\d", r.asset_id)
     assert asset_id("dining_chair", 3) == "dining_chair-03"
-    assert built[1] < 5.0, f"building the library took {built[1]:.2f} s"
+    assert built[1] < 5.0, f"building the library took {built[1]:.2f} s of CPU time"
 
 
 def test_unit_box_meshes_and_features(db):

@@ -131,7 +131,7 @@ def test_fast_enough():
     compute_shape_feature(m)
     times = []
     for _ in range(10):
-        t = time.perf_counter()
+        t = time.process_time()  # CPU time: robust to other jobs on a shared machine
         compute_shape_feature(m)
-        times.append(time.perf_counter() - t)
+        times.append(time.process_time() - t)
     assert np.median(times) < 0.020

@@ -7,8 +7,6 @@ with shelf planks, optional dividers and optional rows of books.
 
 from __future__ import annotations
 
-import numpy as np
-
 from teleop_sim.world.meshes import Family
 from teleop_sim.world.meshes.parts import block, disc, join, legs4, rod, vcyl
 
