@@ -39,7 +39,7 @@ from inc3d.graph import Scene
 from teleop_sim.link import DEFAULT_STREAMS, LinkConfig, StreamSpec, make_link, simulate_streams
 from teleop_sim.link.config import MODELS
 from teleop_sim.log import topics
-from teleop_sim.log.schemas import dumps, encode_scene, encode_update
+from teleop_sim.log.schemas import dumps, encode_scene, encode_updates
 from teleop_sim.log.writer import SessionWriter
 from teleop_sim.robot import PerceptionNoise, Robot, RobotConfig
 
@@ -134,7 +134,7 @@ def record_session(scene: Scene, path: str | Path, config: SessionConfig | None 
     seeds = session_seeds(seed)
     if sent is None:
         sent = prepare_session(scene, config, seed, assets, plan)
-    payloads = [encode_update(s.update, s.sequence, s.send_time_ns) for s in sent]
+    payloads = encode_updates([s.update for s in sent], [s.sequence for s in sent], [s.send_time_ns for s in sent])
     link = make_link(config.link)
     send = np.array([s.send_time_ns for s in sent], dtype=np.int64)
     d = link.transmit(send, np.array([len(p) for p in payloads], dtype=np.int64), seed=seeds["link"])

@@ -201,3 +201,24 @@ def test_docs_embed_the_schemas_exactly():
         assert json.loads(blocks[name]) == schema, f"docs/log_format.md is out of date for {name}"
     for topic in topics.TOPICS:
         assert f"`{topic}`" in text
+
+
+def test_batch_encoding_equals_one_by_one():
+    from teleop_sim.log.schemas import encode_updates
+
+    ups = _updates(_scene())
+    ups[1].new_objects[0].shape_feature = None  # mixed: falls back to per-object rounding
+    batch = encode_updates(ups, [0, 1, 2], [5, 6, 7])
+    assert batch == [encode_update(u, i, 5 + i) for i, u in enumerate(ups)]
+    bad = _updates(_scene())[0]
+    bad.new_objects[0].box.centre[0] = float("nan")
+    with pytest.raises(ValueError, match=r"objects \[0\] have non-finite"):
+        encode_update(bad, 0, 0)
+
+
+def test_file_cut_before_any_record_is_unusable(tmp_path):
+    path = tmp_path / "s.mcap"
+    _write(path, _scene())
+    path.write_bytes(path.read_bytes()[:30])  # magic and part of the header only
+    with pytest.raises(LogCorruptError, match="no usable data in log"):
+        LogReader(path)

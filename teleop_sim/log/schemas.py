@@ -222,6 +222,27 @@ def encode_update(update: IncrementalUpdate, sequence: int, send_time_ns: int) -
     })
 
 
+def encode_updates(updates: Sequence[IncrementalUpdate], sequences: Sequence[int],
+                   send_times_ns: Sequence[int]) -> list[bytes]:
+    """:func:`encode_update` for many updates at once, with one vectorised rounding pass over all
+    their objects (the recorder's fast path); returns the same bytes as encoding one by one."""
+    objects = [o for u in updates for o in u.new_objects]
+    encoded = _objects_to_json(objects)
+    out, i = [], 0
+    for u, seq, t in zip(updates, sequences, send_times_ns):
+        n = len(u.new_objects)
+        out.append(dumps({
+            "scene_id": u.scene_id,
+            "step": int(u.step),
+            "sequence": int(seq),
+            "send_time_ns": int(t),
+            "new_objects": encoded[i:i + n],
+            "new_relations": [[int(r.subject), int(r.predicate), int(r.object)] for r in u.new_relations],
+        }))
+        i += n
+    return out
+
+
 def decode_update(data: bytes | dict) -> tuple[IncrementalUpdate, int, int]:
     """Decode a ``teleop_sim.RobotUpdate`` message -> (update, sequence, send_time_ns).
 
