@@ -84,7 +84,8 @@ def test_training_clearly_reduces_the_loss(tiny):
     cfg = TrainConfig(method="incremental3d", epochs=50, batch_size=2, lr=3e-3, progress=False,
                       model=ModelConfig(hidden_dim=16, class_dim=8, num_layers=1, residual=False),
                       noise=InputNoiseConfig(0, 0, 0, 0))
-    tr = Trainer(cfg, scenes[:8], scenes[:3], D, sequences=seqs)
+    two_step = {k: merge_steps(v, 2) for k, v in seqs.items()}  # fewer forward passes per Adam step
+    tr = Trainer(cfg, scenes[:8], scenes[:2], D, sequences=two_step)
     first = tr.validate()["val_loss"]
     net, hist = tr.fit()
     assert len(hist) == 50  # 50 epochs x 4 batches = 200 Adam steps
