@@ -135,3 +135,19 @@ def test_fast_enough():
         compute_shape_feature(m)
         times.append(time.process_time() - t)
     assert np.median(times) < 0.020
+
+
+def test_documented_y_up_recipe_keeps_the_front():
+    """docs/assets.md: a 3D-FUTURE-style model (y-up, front +z) indexed with (x,y,z)->(z,x,y)."""
+    y_up_to_z_up = np.array([[0, 0, 1, 0], [1, 0, 0, 0], [0, 1, 0, 0], [0, 0, 0, 1]], float)
+    assert np.linalg.det(y_up_to_z_up[:3, :3]) == pytest.approx(1.0)
+    seat = trimesh.creation.box(bounds=[[-0.25, 0.4, -0.25], [0.25, 0.45, 0.25]])   # y-up: height along y
+    back = trimesh.creation.box(bounds=[[-0.25, 0.45, -0.25], [0.25, 0.9, -0.2]])   # behind = -z
+    chair = trimesh.util.concatenate([seat, back])
+    chair.apply_transform(y_up_to_z_up)
+    unit, extents = normalise_to_unit_box(chair)
+    np.testing.assert_allclose(extents, [0.5, 0.5, 0.5])  # (depth x, width y, height z)
+    f = compute_shape_feature(unit)
+    assert f[MEAN][0] < -0.05  # the area sits behind (-x): the back
+    top = unit.vertices[unit.vertices[:, 2] > 0.4]
+    assert len(top) and np.all(top[:, 0] < -0.3)  # the top of the chair is its back, at the rear
