@@ -264,4 +264,13 @@ def object_shape_metrics(pred_points, gt_points, gt_centre, t: float = DEFAULT_F
     """
     if pred_points is None:
         return missing_object_metrics(gt_points, gt_centre, directions)
-    return chamfer_distance(pred_points, gt_points, directions), f_score(pred_points, gt_points, t).fscore
+    if directions not in CHAMFER_DIRECTIONS:
+        raise ValueError(f"directions must be one of {CHAMFER_DIRECTIONS}, got {directions!r}")
+    if not t > 0:
+        raise ValueError(f"threshold t must be > 0 metres, got {t}")
+    d_pq = nearest_distances(pred_points, gt_points)  # one pair of k-d tree queries serves both metrics
+    d_qp = nearest_distances(gt_points, pred_points)
+    cd = d_pq.mean() + d_qp.mean()
+    precision, recall = float(np.mean(d_pq < t)), float(np.mean(d_qp < t))
+    f = 0.0 if precision + recall == 0 else 2 * precision * recall / (precision + recall)
+    return float(cd if directions == "sum" else cd / 2), float(f)

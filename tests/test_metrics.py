@@ -33,6 +33,8 @@ def test_chamfer_and_fscore_match_naive_loops(seed):
     assert chamfer_distance(p, q, directions="mean") == pytest.approx(_naive_cd(p, q) / 2, rel=1e-12)
     for t in (0.02, 0.05, 0.1):
         assert f_score(p, q, t).fscore == pytest.approx(_naive_f(p, q, t), abs=1e-12)
+        cd, f = object_shape_metrics(p, q, [0, 0, 0], t)
+        assert (cd, f) == (pytest.approx(_naive_cd(p, q), rel=1e-12), pytest.approx(_naive_f(p, q, t), abs=1e-12))
 
 
 def test_identical_clouds_and_far_clouds():
