@@ -271,7 +271,9 @@ def _session_summary(updates: pd.DataFrame, objects: pd.DataFrame, session: Sess
         rate = 1.0 / compute.mean() if n and compute.mean() > 0 else math.nan
     send = updates["send_ns"].to_numpy(dtype=np.int64) if n else np.zeros(0, dtype=np.int64)
     arr = updates["arrival_ns"].to_numpy(dtype=np.int64) if n else np.zeros(0, dtype=np.int64)
-    span = (arr.max() - send.min()) / 1e9 if n else math.nan
+    robot = session.config.get("robot") if isinstance(session.config.get("robot"), dict) else {}
+    t0 = min(int(robot.get("start_time_ns", send.min() if n else 0)), int(send.min())) if n else 0
+    span = (arr.max() - t0) / 1e9 if n else math.nan  # robot start to last arrival
     wire = int(updates["wire_bytes"].sum()) if n else 0
     return {
         "n_updates": n, "n_sent": session.sent if session.sent is not None else n,
@@ -289,7 +291,7 @@ def _session_summary(updates: pd.DataFrame, objects: pd.DataFrame, session: Sess
         "queue_ms_mean": _mean(updates["queue_ns"] / 1e6) if n else math.nan,
         "link_ms_p50": _pctl(updates["link_ns"] / 1e6, 50) if n else math.nan,
         "link_ms_p95": _pctl(updates["link_ns"] / 1e6, 95) if n else math.nan,
-        "bytes_per_update": wire / n if n else math.nan,
+        "bytes_per_update": wire / n if n else math.nan, "wire_bytes_total": wire, "duration_s": span,
         "bandwidth_kbps": wire * 8 / 1e3 / span if n and span > 0 else math.nan,
         "e_pos_cm": _mean(objects["e_pos_cm"]), "e_size_cm": _mean(objects["e_size_cm"]),
         "e_ang_deg": _mean(objects["e_ang_deg"]),

@@ -90,8 +90,8 @@ def build_report(results_dir: str | os.PathLike, name: str, reports_root: str | 
     parts.append(_section("Table 1: runtime per update", tables.markdown(t1, 4, col_digits={"Hz": 1}),
                           "Compute time from an update handed to the generator to its placed meshes out "
                           "(network, retrieval and mesh placement), mean over updates; Hz = 1 / mean. "
-                          "`realtime rate` is the rate at which placed scenes came out when updates were handed "
-                          "over at their arrival times."))
+                          "`output rate` is the rate at which placed scenes came out when updates were handed "
+                          "over at their arrival times (bounded by the robot's send rate)."))
     parts.append(_section("Table 2: layout errors", tables.markdown(tables.layout_table(objects), 2),
                           "Final scene after the last update, per generated object, paired with the ground truth "
                           "by object id: E_pos, E_size (L2, cm), E_ang (absolute wrapped, degrees)."))

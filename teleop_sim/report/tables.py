@@ -81,7 +81,7 @@ def runtime_table(sessions: pd.DataFrame) -> pd.DataFrame:
                 row[f"{cat} Hz"] = 1.0 / mean if mean > 0 else math.nan
         g = s[s["method"] == m]
         row["all p95 s"] = g["compute_s_p95"].mean()
-        row["realtime rate Hz"] = g["update_rate_hz"].mean()
+        row["output rate Hz (realtime)"] = g["update_rate_hz"].mean()
         rows.append(row)
     return pd.DataFrame(rows)
 
@@ -187,8 +187,8 @@ def noise_wide(long: pd.DataFrame, value: str) -> pd.DataFrame:
 def link_table(sessions: pd.DataFrame, units: list[dict], method: str = "incremental3d") -> pd.DataFrame:
     """Link comparison: scene-graph updates next to raw RGB-D / point-cloud streams, per link.
 
-    Per link: mean wire bytes per update, the scene-graph stream's bandwidth, its link delay
-    p50/p95, the end-to-end latency (send to placed meshes, realtime pacing) of ``method``
+    Per link: mean wire bytes per update, the scene-graph stream's mean bandwidth (all wire bytes
+    over all session time, robot start to last arrival), the end-to-end latency (send to placed meshes, realtime pacing) of ``method``
     (passthrough if absent); then each comparison stream recorded in the logs: bytes per frame,
     offered load, delivery latency p50/p95 and frames lost.
     """
@@ -216,7 +216,9 @@ def link_table(sessions: pd.DataFrame, units: list[dict], method: str = "increme
         if not len(g):
             continue
         rows.append({"link": link, "stream": f"scene-graph updates ({label(method)})",
-                     "bytes/msg": g["bytes_per_update"].mean(), "kbit/s": g["bandwidth_kbps"].mean(),
+                     "bytes/msg": g["wire_bytes_total"].sum() / max(g["n_updates"].sum(), 1),
+                     "kbit/s": 8e-3 * g["wire_bytes_total"].sum() / g["duration_s"].sum()
+                     if g["duration_s"].sum() > 0 else math.nan,
                      "latency p50 ms": g["latency_ms_p50"].mean(), "latency p95 ms": g["latency_ms_p95"].mean(),
                      "lost %": 100.0 * (1 - g["n_updates"].sum() / max(g["n_sent"].sum(), 1))})
         for (lk, name), acc in sorted(streams.items()):
