@@ -374,3 +374,18 @@ def test_cli_evaluate_with_registered_passthrough(tmp_path, assets_dir):
                      "--workers", "0"]) == 2
     assert cli_main(["evaluate", str(tmp_path), "--methods", "nope", "--out", str(tmp_path / "r2"),
                      "--assets", assets_dir, "--workers", "0"]) == 2
+
+
+def test_units_of_another_results_version_are_recomputed(tmp_path, assets_dir):
+    cfg = SweepConfig([_session(sid="v")], ["passthrough"], tmp_path, workers=0, eval=EvalConfig(n_points=20),
+                      method_factory=factory, assets_dir=assets_dir)
+    run_sweep(cfg)
+    meta = tmp_path / "units" / "v__passthrough__none__realtime" / "session.json"
+    d = json.loads(meta.read_text())
+    meta.write_text(json.dumps({**d, "version": 0}))
+    from teleop_sim.evaluate.sweep import load_units
+    with pytest.warns(UserWarning, match="another results version"):
+        assert load_units(tmp_path) == []
+    res = run_sweep(cfg)
+    assert res.computed == ["v__passthrough__none__realtime"]
+    assert json.loads(meta.read_text())["version"] == d["version"]

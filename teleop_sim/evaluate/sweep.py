@@ -12,7 +12,8 @@ On disk (``OUT`` is the results directory)::
 
 A unit is written into a temporary directory and renamed into place when complete, so an
 interrupted sweep leaves only finished units under their final names; running the same sweep again
-skips them (``session.json`` present) and computes the rest. The concatenated files and the
+skips them (``session.json`` present, same results version) and computes the rest; a unit of
+another results version is recomputed. The concatenated files and the
 summary are rebuilt from the unit directories at the end (:func:`collect_results`).
 
 Execution: ``workers=0`` runs units in this process; ``workers>=1`` (default: the CPU count) on a
@@ -45,7 +46,7 @@ from teleop_sim.evaluate.provenance import git_commit, machine_info
 from teleop_sim.evaluate.session import EvaluationError, RecoveredLogWarning, SessionData, load_session
 
 RESULTS_FORMAT = "teleop-inc3d-results"
-RESULTS_VERSION = 1
+RESULTS_VERSION = 2  # 2: session rows carry wire_bytes_total and duration_s
 
 
 def default_method_factory(name: str, *, assets: AssetDatabase, checkpoint_dir: str, category: str):
@@ -231,6 +232,14 @@ def _clean(d: dict) -> dict:
     return {k: (None if isinstance(v, float) and not math.isfinite(v) else v) for k, v in d.items()}
 
 
+def unit_done(unit_dir: Path) -> bool:
+    """A unit is done when its ``session.json`` exists and has this build's results version."""
+    try:
+        return json.loads((Path(unit_dir) / "session.json").read_text()).get("version") == RESULTS_VERSION
+    except (OSError, ValueError):
+        return False
+
+
 def run_unit(spec: UnitSpec) -> dict:
     """Evaluate one unit and write it atomically; skip it when already done.
 
@@ -238,8 +247,10 @@ def run_unit(spec: UnitSpec) -> dict:
         ``{"key", "status": "computed" | "skipped" | "failed", "error", "warnings"}``.
     """
     final = spec.unit_dir()
-    if (final / "session.json").is_file():
+    if unit_done(final):
         return {"key": spec.key, "status": "skipped", "error": None, "warnings": []}
+    if final.exists():  # written by another results version: recompute
+        shutil.rmtree(final, ignore_errors=True)
     try:
         session, warns = _session_for(spec)
         assets = resolve_assets(spec.assets_dir, session.config)
@@ -294,7 +305,7 @@ def run_sweep(config: SweepConfig, client=None, progress: Callable[[dict], None]
     for stale in (out / "units").glob(".tmp-*"):  # left by an interrupted run
         shutil.rmtree(stale, ignore_errors=True)
     units = config.units()
-    todo = [u for u in units if not (u.unit_dir() / "session.json").is_file()]
+    todo = [u for u in units if not unit_done(u.unit_dir())]
     todo_keys = {u.key for u in todo}
     statuses = [{"key": u.key, "status": "skipped", "error": None, "warnings": []}
                 for u in units if u.key not in todo_keys]
@@ -343,17 +354,21 @@ def _run_dask(todo, client, scheduler, done):
 
 # -- collecting ----------------------------------------------------------------------------------
 def load_units(out_dir: str | os.PathLike) -> list[dict]:
-    """The ``session.json`` of every finished unit (sorted by key)."""
-    units = []
+    """The ``session.json`` of every finished unit of this results version (sorted by key)."""
+    units, stale = [], []
     for p in sorted(Path(out_dir, "units").glob("*/session.json")):
         d = json.loads(p.read_text())
         if d.get("format") != RESULTS_FORMAT:
             raise EvaluationError(f"{p}: expected format {RESULTS_FORMAT!r}, got {d.get('format')!r}")
         if d.get("version") != RESULTS_VERSION:
-            raise EvaluationError(f"{p}: results version {d.get('version')} is not supported "
-                                  f"(this build reads version {RESULTS_VERSION})")
+            stale.append(p.parent.name)
+            continue
         d["dir"] = str(p.parent)
         units.append(d)
+    if stale:
+        warnings.warn(f"{len(stale)} units under {Path(out_dir) / 'units'} have another results version than "
+                      f"{RESULTS_VERSION} and are ignored (rerun the sweep to recompute them), e.g. {stale[0]}",
+                      stacklevel=2)
     return units
 
 
