@@ -13,8 +13,9 @@ Sections:
 2. ``streaming``: the per-update recording path on its own: the robot's updates are prepared
    first (planning, perception, relation rules: timed and reported separately), then timed:
    encoding every update, the link model, and writing the log file (open, all messages, close).
-   Run on one *building*: ``--building`` generated rooms tiled on a grid, so that one session has
-   hundreds of updates (stress mode, 30 Hz) and per-file costs are amortised as in a long session.
+   Run on one *building*: ``--building`` generated rooms tiled on a grid and toured room after
+   room (each room's own sequence plan), so that one session has hundreds of updates (stress mode,
+   30 Hz) and per-file costs are amortised as in a long session.
    The target is >= 20,000 updates/s of wall time.
 3. ``delays``: delay of one 2 KB update and of one raw RGB-D frame (1,536,000 bytes) on an empty
    link, for mahimahi uplink traces, over ``--samples`` send times spread uniformly over the
@@ -37,6 +38,39 @@ from inc3d.graph import Box, Relation, Scene, SceneObject  # noqa: E402
 from teleop_sim.link import LinkConfig, make_link  # noqa: E402
 from teleop_sim.record import SessionConfig, prepare_session, record_session  # noqa: E402
 from teleop_sim.robot import RobotConfig  # noqa: E402
+
+
+def tile_plan(rooms: list[Scene], building: Scene):
+    """The robot's tour of a tiled building: each room's own plan, room after room (the last
+    cluster of a room is made adjacent to the entry of the next)."""
+    from inc3d.datasets.sequences import SequencePlan, plan_sequence
+
+    clusters, orders, centres, blocks = [], [], [], []
+    nid = 0
+    for room in rooms:
+        plan = plan_sequence(room)
+        idmap = {o.id: nid + i for i, o in enumerate(room.objects)}
+        nid += len(room.objects)
+        base = len(clusters)
+        clusters += [sorted(idmap[i] for i in c) for c in plan.clusters]
+        orders.append(np.asarray(plan.order) + base)
+        blocks.append(plan.adjacency)
+    k = len(clusters)
+    adjacency = np.zeros((k, k), dtype=bool)
+    base = 0
+    for b in blocks:
+        adjacency[base:base + len(b), base:base + len(b)] = b
+        base += len(b)
+    order = np.concatenate(orders)
+    bridges = []
+    for a, b in zip(orders[:-1], orders[1:]):
+        i, j = int(a[-1]), int(b[0])
+        adjacency[i, j] = adjacency[j, i] = True
+        bridges.append((min(i, j), max(i, j)))
+    by_id = building.object_by_id()
+    centres = np.array([np.mean([by_id[i].box.centre[:2] for i in c], axis=0) for c in clusters])
+    allc = np.array([o.box.centre[:2] for o in building.objects])
+    return SequencePlan(clusters, adjacency, bridges, int(order[0]), order, order.copy(), allc.mean(axis=0), centres)
 
 
 def tile_rooms(rooms: list[Scene], gap: float = 3.0) -> Scene:
@@ -72,21 +106,29 @@ def bench_sessions(rooms, assets, link: LinkConfig, out: Path) -> None:
 
 def bench_streaming(rooms, assets, link: LinkConfig, out: Path, repeats: int) -> float:
     building = tile_rooms(rooms)
-    cfg = SessionConfig(link=link, streams=(), robot=RobotConfig(stress_rate_hz=30.0))
+    # the rooms' own relations (what the rules give at zero noise): the world's rules on ~1000
+    # objects at once take minutes; their per-room cost is in section 1
+    cfg = SessionConfig(link=link, streams=(), robot=RobotConfig(stress_rate_hz=30.0, relation_scope="ground_truth"))
     t0 = time.perf_counter()
-    sent = prepare_session(building, cfg, 0, assets)
+    plan = tile_plan(rooms, building)
+    sent = prepare_session(building, cfg, 0, assets, plan=plan)
     t_prep = time.perf_counter() - t0
     print(f"  building of {len(rooms)} rooms: {len(building)} objects, {len(sent)} updates; robot preparation "
-          f"(planning + perception + relation rules) {t_prep:.2f} s = {len(sent) / t_prep:,.0f} updates/s")
+          f"(per-room planning + perception) {t_prep:.2f} s")
     best = 0.0
     for k in range(repeats):
-        t0 = time.perf_counter()
-        res = record_session(building, out / "building.mcap", cfg, 0, assets, sent=sent)
-        dt = time.perf_counter() - t0
+        t0, c0 = time.perf_counter(), time.process_time()
+        res = record_session(building, out / "building.mcap", cfg, 0, assets, plan=plan, sent=sent)
+        dt, dc = time.perf_counter() - t0, time.process_time() - c0
         best = max(best, res.updates_sent / dt)
         print(f"  streaming path run {k + 1}: {res.updates_sent} updates ({res.payload_bytes:,} bytes) "
-              f"encoded, linked and written in {dt * 1e3:.1f} ms = {res.updates_sent / dt:,.0f} updates/s")
-    print(f"  streaming path best: {best:,.0f} updates/s (target >= 20,000)")
+              f"encoded, linked and written in {dt * 1e3:.1f} ms = {res.updates_sent / dt:,.0f} updates/s of wall "
+              f"time ({res.updates_sent / max(dc, 1e-9):,.0f} per CPU second)")
+    import os
+
+    load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
+    print(f"  streaming path best: {best:,.0f} updates/s (target >= 20,000); load average {load:.1f} "
+          f"on {os.cpu_count()} CPUs")
     return best
 
 
@@ -108,8 +150,8 @@ def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--only", choices=("sessions", "streaming", "delays"), default=None)
     p.add_argument("--rooms", type=int, default=20, help="generated living rooms for the session benchmark")
-    p.add_argument("--building", type=int, default=36, help="rooms tiled into the streaming-path building")
-    p.add_argument("--repeats", type=int, default=3)
+    p.add_argument("--building", type=int, default=100, help="rooms tiled into the streaming-path building")
+    p.add_argument("--repeats", type=int, default=5)
     p.add_argument("--trace", default="verizon-lte-up", help="link of sections 1-2 (a trace-driven link)")
     p.add_argument("--traces", default="verizon-lte-up,tmobile-lte-up,att-lte-up,tmobile-umts-up")
     p.add_argument("--samples", type=int, default=400, help="send times per trace in the delay table")
