@@ -28,10 +28,12 @@ def _colour(coarse: str):
 def noise_figure(long: pd.DataFrame, path: str | Path, method: str = "incremental3d") -> Path:
     """The paper's Figure 5: CD_0/CD_i and F_i/F_0 against the noise rate, one curve per noise kind."""
     fig, axes = plt.subplots(1, 2, figsize=(9, 3.6))
-    for kind, g in long.groupby("noise", sort=False):
+    styles = [("o", "-"), ("s", "--"), ("^", "-."), ("D", ":")]  # overlapping curves stay visible
+    for k, (kind, g) in enumerate(long.groupby("noise", sort=False)):
         g = g.sort_values("rate %")
-        axes[0].plot(g["rate %"], g["CD_0/CD_i"], marker="o", label=kind)
-        axes[1].plot(g["rate %"], g["F_i/F_0"], marker="o", label=kind)
+        mk, ls = styles[k % len(styles)]
+        for ax, col in zip(axes, ("CD_0/CD_i", "F_i/F_0")):
+            ax.plot(g["rate %"], g[col], marker=mk, ls=ls, label=kind, alpha=0.85)
     for ax, t in zip(axes, ("CD$_0$ / CD$_i$ (1 = no degradation)", "F$_i$ / F$_0$ (1 = no degradation)")):
         ax.set_xlabel("noise rate (%)")
         ax.set_title(t, fontsize=10)

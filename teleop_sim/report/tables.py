@@ -23,6 +23,7 @@ METHOD_ORDER = ("incremental3d", "incremental3d_nocurriculum", "baseline1", "bas
 METHOD_LABELS = {"incremental3d": "Incremental3D", "incremental3d_nocurriculum": "Incremental3D w/o curriculum",
                  "baseline1": "Baseline 1 (full regeneration)", "baseline2": "Baseline 2 (local only)",
                  "passthrough": "Passthrough (robot estimates)"}
+STREAM_LABELS = {"rgbd_raw": "raw RGB-D", "rgbd_compressed": "compressed RGB-D", "pointcloud": "point cloud"}
 NOISE_LABELS = {"node_label": "wrong node labels", "edge_predicate": "wrong edge predicates",
                 "missing_edge": "missing edges", "missing_node": "missing nodes"}
 
@@ -210,6 +211,7 @@ def link_table(sessions: pd.DataFrame, units: list[dict], method: str = "increme
             acc["lat"] += list(st.get("latencies_ns", []))
             acc["lost"] += int(st.get("lost", 0))
             acc["frames"] += int(st.get("frames", 0))
+            acc["rate_hz"] = float(st.get("rate_hz", 0.0))
     rows = []
     for link in sorted(s["link"].unique()):
         g = s[(s["link"] == link) & (s["method"] == method)]
@@ -217,7 +219,7 @@ def link_table(sessions: pd.DataFrame, units: list[dict], method: str = "increme
             continue
         rows.append({"link": link, "stream": f"scene-graph updates ({label(method)})",
                      "bytes/msg": g["wire_bytes_total"].sum() / max(g["n_updates"].sum(), 1),
-                     "kbit/s": 8e-3 * g["wire_bytes_total"].sum() / g["duration_s"].sum()
+                     "offered kbit/s": 8e-3 * g["wire_bytes_total"].sum() / g["duration_s"].sum()
                      if g["duration_s"].sum() > 0 else math.nan,
                      "latency p50 ms": g["latency_ms_p50"].mean(), "latency p95 ms": g["latency_ms_p95"].mean(),
                      "lost %": 100.0 * (1 - g["n_updates"].sum() / max(g["n_sent"].sum(), 1))})
@@ -225,8 +227,11 @@ def link_table(sessions: pd.DataFrame, units: list[dict], method: str = "increme
             if lk != link:
                 continue
             lat = np.asarray(acc["lat"], dtype=np.float64) / 1e6
-            rows.append({"link": link, "stream": name, "bytes/msg": float(np.mean(acc["bytes"])),
-                         "kbit/s": float(np.mean(acc["kbps"])),
+            rate = acc.get("rate_hz", 0.0)
+            rows.append({"link": link, "stream": f"{STREAM_LABELS.get(name, name)}"
+                                                 + (f" {rate:g} Hz" if rate else ""),
+                         "bytes/msg": float(np.mean(acc["bytes"])),
+                         "offered kbit/s": float(np.mean(acc["kbps"])),
                          "latency p50 ms": float(np.percentile(lat, 50)) if lat.size else math.nan,
                          "latency p95 ms": float(np.percentile(lat, 95)) if lat.size else math.nan,
                          "lost %": 100.0 * acc["lost"] / max(acc["frames"], 1)})
