@@ -292,6 +292,8 @@ def _load_scenes(args):
 
 def run_record(args) -> int:
     try:
+        if args.seed < 0 or args.sessions < 0:
+            raise ValueError(f"--seed and --sessions must be >= 0, got seed {args.seed}, sessions {args.sessions}")
         config = config_from_args(args)
     except ValueError as e:
         print(f"teleop-sim record: error: {e}", file=sys.stderr)

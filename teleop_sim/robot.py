@@ -143,16 +143,14 @@ def perceive(objects: list[SceneObject], noise: PerceptionNoise, rng: np.random.
     y_err = rng.normal(0.0, 1.0, n) * math.radians(noise.yaw_sigma_deg)
     new_c = centres + c_err
     new_s = np.maximum(sizes * (1.0 + s_err), 0.05 * sizes)
-    new_y = yaws + y_err if noise.yaw_sigma_deg > 0 else yaws
-    if noise.yaw_sigma_deg > 0:
-        new_y = wrap_angle(new_y)
+    new_y = np.asarray(wrap_angle(yaws + y_err)) if noise.yaw_sigma_deg > 0 else yaws
     out = []
     for i, o in enumerate(objects):
         f = o.shape_feature
         if f is not None:
             f = f.copy() if noise.descriptor_sigma == 0 else \
                 (f + rng.normal(0.0, noise.descriptor_sigma, f.shape)).astype(np.float32)
-        box = Box(new_c[i], new_s[i], float(new_y[i])) if n else o.box
+        box = Box(new_c[i], new_s[i], float(new_y[i]))
         out.append(SceneObject(o.id, o.cls, box, f, o.asset_id))
     return out
 

@@ -21,7 +21,8 @@ LINK_MODELS: dict[str, str] = {
     "netem": "rate limit + one-way delay + jitter, Bernoulli/Gilbert-Elliott loss, drop-tail queue",
     "trace": "mahimahi packet-delivery trace + one-way delay, with the same loss/queue/transport options",
 }
-assert tuple(LINK_MODELS) == MODELS  # one list of names
+if tuple(LINK_MODELS) != MODELS:  # one list of names (a programming error, not user input)
+    raise RuntimeError(f"LINK_MODELS {tuple(LINK_MODELS)} and config.MODELS {MODELS} disagree")
 
 
 def make_link(config: LinkConfig | str | None = None, **params) -> Link:
