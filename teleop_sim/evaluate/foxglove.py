@@ -6,7 +6,7 @@ Foxglove expects them):
 - ``/ground_truth`` (``foxglove.SceneUpdate``): the whole ground-truth room, in frame ``ground_truth``.
 - ``/generated/<method>`` (``foxglove.SceneUpdate``): the generator's scene after each update, in
   frame ``generated/<method>``.
-- ``/tf`` (``foxglove.FrameTransform``): ``world -> ground_truth`` (identity) and
+- ``/tf`` (``foxglove.FrameTransform``, repeated at every step): ``world -> ground_truth`` (identity) and
   ``world -> generated/<method>`` (identity, or shifted along +y by the room width plus 1 m per
   method when ``side_by_side``, so that ground truth and methods sit next to each other).
 
@@ -174,11 +174,11 @@ def export_session(path: str | os.PathLike, session, traces: dict[str, list], as
         def put(ch, ns, msg):
             pending.append((int(ns), len(pending), ch, msg))
 
-        t0 = times[0]
-        put(ch_tf, t0, frame_transform("world", "ground_truth", t0))
-        for k, m in enumerate(traces):
-            put(ch_tf, t0, frame_transform("world", f"generated/{m}", t0,
-                                           (0.0, (k + 1) * (width + 1.0) if side_by_side else 0.0, 0.0)))
+        for ns in times:  # transforms at every step too, so that any seek finds them
+            put(ch_tf, ns, frame_transform("world", "ground_truth", ns))
+            for k, m in enumerate(traces):
+                put(ch_tf, ns, frame_transform("world", f"generated/{m}", ns,
+                                               (0.0, (k + 1) * (width + 1.0) if side_by_side else 0.0, 0.0)))
         for ns in times:
             put(ch_gt, ns, scene_update(gt_objs, "ground_truth", ns, assets, meshes, alpha=0.6))
         for m, tr in traces.items():
