@@ -16,12 +16,14 @@ def register(subparsers) -> None:
     p.add_argument("--reports", default="reports", help="parent directory of reports")
     p.add_argument("--scenes", type=int, default=3, help="rooms drawn from above")
     p.add_argument("--noise-method", default="incremental3d", help="method whose noise sweep fills Table 5")
+    p.add_argument("--link", default=None,
+                   help="Tables 1-5 from sessions over this link only (default: run.json's default link, else all)")
     p.set_defaults(func=main)
 
 
 def main(args) -> int:
     try:
-        path = build_report(args.results, args.name, args.reports, args.scenes, args.noise_method)
+        path = build_report(args.results, args.name, args.reports, args.scenes, args.noise_method, args.link)
     except (EvaluationError, ValueError) as e:
         print(f"teleop-sim report: error: {e}", file=sys.stderr)
         return 2
