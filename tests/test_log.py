@@ -222,3 +222,29 @@ def test_file_cut_before_any_record_is_unusable(tmp_path):
     path.write_bytes(path.read_bytes()[:30])  # magic and part of the header only
     with pytest.raises(LogCorruptError, match="no usable data in log"):
         LogReader(path)
+
+
+def test_lost_channel_records_are_recovered_by_fixed_ids(tmp_path):
+    import io
+
+    from mcap.records import Chunk
+    from mcap.stream_reader import StreamReader
+
+    path = tmp_path / "s.mcap"
+    _write(path, _scene(), chunk_size=512, n_stats=40)
+    data = bytearray(path.read_bytes())
+    # find the first chunk (it holds the schema and channel records) and damage its payload
+    for rec in StreamReader(io.BytesIO(bytes(data)), emit_chunks=True).records:
+        if isinstance(rec, Chunk):
+            break
+    first_chunk_len = len(rec.data)
+    i = bytes(data).find(rec.data)
+    assert i > 8 and first_chunk_len > 16  # after the magic
+    data[i + first_chunk_len // 2] ^= 0xFF
+    cut = bytes(data[: int(len(data) * 0.7)])  # and lose the summary (which repeats the channels)
+    path.write_bytes(cut)
+    with pytest.warns(LogRecoveryWarning, match="chunk 1 skipped"):
+        r = LogReader(path)
+    stats = r.link_stats()
+    assert stats and all("sequence" in d for d in stats)
+    assert topics.LINK_STATS in r.topic_counts()
