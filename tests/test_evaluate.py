@@ -126,6 +126,8 @@ def test_passthrough_zero_noise_ideal_link_is_exact():
     assert s["cd"] == 0.0  # same placed mesh, same sampling seed
     assert list(res.updates["n_placed"]) == [2, 2, 1]
     assert res.objects["same_asset"].all()
+    assert list(res.updates["n_scene"]) == [2, 4, 5]
+    assert (res.updates["cd"] == 0).all() and (res.updates["scene_fscore"] == 1).all()
 
 
 def test_layout_errors_of_a_shifted_method():
@@ -134,6 +136,9 @@ def test_layout_errors_of_a_shifted_method():
     assert res.summary["e_ang_deg"] == pytest.approx(10.0)
     np.testing.assert_allclose(res.updates["e_pos_cm"], 5.0)
     assert res.summary["fscore"] < 1.0
+    # the final scene's shape scores are those of each object's last placement
+    assert res.updates["scene_cd"].iloc[-1] == pytest.approx(res.objects["cd"].mean())
+    assert res.updates["scene_fscore"].iloc[-1] == pytest.approx(res.summary["fscore"])
 
 
 def test_realtime_virtual_clock_exact_numbers():

@@ -18,8 +18,10 @@ Per update (one row of ``updates.parquet``):
 - ``latency_ns``: end-to-end, robot send to placed meshes (``finish - send`` in realtime).
 - ``queue_ns``: ``start - arrival`` (realtime), 0 in afap. ``link_ns``: ``arrival - send``.
 - ``rate_hz``: 1e9 / (finish_i - finish_{i-1}); NaN for the first update.
-- layout errors (mean E_pos cm, E_size cm, E_ang deg) of the objects this update placed, paired
-  with the ground truth by object id.
+- layout errors (mean E_pos cm, E_size cm, E_ang deg) and shape accuracy (mean ``cd``, ``fscore``)
+  of the objects this update placed, paired with the ground truth by object id; ``scene_cd`` /
+  ``scene_fscore``: means over every object placed so far (``n_scene``), i.e. the operator's
+  current reconstruction of what has been sent (objects not yet seen are not counted here).
 
 Per object of the ground truth, after the last update (``objects.parquet``): the final placed box,
 E_pos / E_size / E_ang, and the Chamfer distance and F-score@t between the generated mesh (the
@@ -133,6 +135,18 @@ def _gt_points(obj, assets: AssetDatabase, n: int, seed: int) -> np.ndarray:
     return sample_surface(np.asarray(mesh.vertices) @ t[:3, :3].T + t[:3, 3], mesh.faces, n, _seed(seed, obj.id, 0))
 
 
+def _shape(mesh: tuple[np.ndarray, np.ndarray], obj, gt_points: dict, assets, config) -> tuple[float, float]:
+    """(CD, F-score) of one placed mesh ``(vertices, faces)`` against GT object ``obj``.
+
+    GT points are cached in ``gt_points``; both clouds use the same seed (see module docstring).
+    """
+    if obj.id not in gt_points:
+        gt_points[obj.id] = _gt_points(obj, assets, config.n_points, config.seed)
+    pred = sample_surface(mesh[0], mesh[1], config.n_points, _seed(config.seed, obj.id, 0))
+    return object_shape_metrics(pred, gt_points[obj.id], obj.box.centre, config.fscore_threshold,
+                                config.chamfer_directions)
+
+
 def _pctl(x, q) -> float:
     x = np.asarray(x, dtype=np.float64)
     x = x[np.isfinite(x)]
@@ -184,6 +198,8 @@ def evaluate_session(session: SessionData, generator, method: str, assets: Asset
                 _place(list(generator.apply(first)), assets)
         generator.reset(gt.scene_id)
         rows, trace, meshes = [], [], {}
+        shape: dict[int, tuple] = {}  # id -> (cd, fscore, transform, asset_id) of its last placement
+        gt_points: dict[int, np.ndarray] = {}
         prev_finish = None
         for a, upd in zip(arrivals, noisy.updates):
             t0 = clock()
@@ -200,6 +216,12 @@ def evaluate_session(session: SessionData, generator, method: str, assets: Asset
             meshes.update(placed_meshes)
             pairs = [(p.box, gt_by_id[p.id].box) for p in placed if p.id in gt_by_id]
             err = layout_errors([b for b, _ in pairs], [g for _, g in pairs])
+            step_shape = []
+            for p in placed:  # shape accuracy of each placement, kept for the final scene
+                if p.id in gt_by_id:
+                    cd, f = _shape(placed_meshes[p.id], gt_by_id[p.id], gt_points, assets, config)
+                    shape[p.id] = (cd, f, np.array(p.transform, dtype=np.float64), p.asset_id)
+                    step_shape.append((cd, f))
             rows.append({
                 "step": int(upd.step), "sequence": int(a.sequence), "n_new": len(upd.new_objects),
                 "n_relations": len(upd.new_relations), "n_placed": len(placed),
@@ -210,6 +232,9 @@ def evaluate_session(session: SessionData, generator, method: str, assets: Asset
                 "latency_ns": int(latency),
                 "rate_hz": math.nan if prev_finish is None or finish == prev_finish else 1e9 / (finish - prev_finish),
                 "e_pos_cm": _mean(err.pos_cm), "e_size_cm": _mean(err.size_cm), "e_ang_deg": _mean(err.ang_deg),
+                "cd": _mean([c for c, _ in step_shape]), "fscore": _mean([f for _, f in step_shape]),
+                "n_scene": len(shape), "scene_cd": _mean([v[0] for v in shape.values()]),
+                "scene_fscore": _mean([v[1] for v in shape.values()]),
             })
             prev_finish = finish
             if config.keep_trace:
@@ -224,7 +249,9 @@ def evaluate_session(session: SessionData, generator, method: str, assets: Asset
     missing_ids = {i for i in gt_by_id if i not in final}
     obj_rows = []
     for obj in gt.objects:
-        gt_pts = _gt_points(obj, assets, config.n_points, config.seed)
+        if obj.id not in gt_points:
+            gt_points[obj.id] = _gt_points(obj, assets, config.n_points, config.seed)
+        gt_pts = gt_points[obj.id]
         p = final.get(obj.id)
         row = {"object_id": obj.id, "gt_cls": obj.cls, "coarse": obj.coarse, "gt_asset": obj.asset_id,
                "missing": p is None, "received": obj.id in received_ids,
@@ -235,10 +262,11 @@ def evaluate_session(session: SessionData, generator, method: str, assets: Asset
             row.update(pred_cls=None, pred_asset=None, e_pos_cm=math.nan, e_size_cm=math.nan, e_ang_deg=math.nan,
                        **{f"pred_{k}": math.nan for k in ("cx", "cy", "cz", "sx", "sy", "sz", "yaw")})
         else:
-            verts, faces = meshes.get(obj.id) or _place([p], assets)[obj.id]
-            pred_pts = sample_surface(verts, faces, config.n_points, _seed(config.seed, obj.id, 0))
-            cd, f = object_shape_metrics(pred_pts, gt_pts, obj.box.centre, config.fscore_threshold,
-                                         config.chamfer_directions)
+            last = shape.get(obj.id)
+            if last is not None and last[3] == p.asset_id and np.array_equal(last[2], np.asarray(p.transform)):
+                cd, f = last[:2]  # the final placement is the last one scored
+            else:
+                cd, f = _shape(_place([p], assets)[obj.id], obj, gt_points, assets, config)
             e = layout_errors([p.box], [obj.box])
             row.update(pred_cls=p.cls, pred_asset=p.asset_id, e_pos_cm=float(e.pos_cm[0]),
                        e_size_cm=float(e.size_cm[0]), e_ang_deg=float(e.ang_deg[0]),
