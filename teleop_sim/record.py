@@ -236,7 +236,7 @@ def _add_dataclass_options(parser: argparse.ArgumentParser) -> None:
             flag = "--" + f.name.replace("_", "-")
             default = f.default
             kind = type(default)
-            help_text = f"{helps.get(f.name, '')} (default: {default!r})"
+            help_text = f"{helps.get(f.name, '')} (default: {default!r})".replace("%", "%%")
             if kind is bool:
                 group.add_argument(flag, dest=f.name, action=argparse.BooleanOptionalAction, default=None,
                                    help=help_text)

@@ -167,6 +167,17 @@ def test_record_from_sgfront_files_fills_assets_by_best_fit(tmp_path, small_asse
     assert rc == 2 and "does not exist" in capsys.readouterr().err
 
 
+def test_help_lists_generated_options(capsys):
+    for cmd in ("record", "inspect"):
+        with pytest.raises(SystemExit) as e:
+            main([cmd, "--help"])
+        assert e.value.code == 0
+    text = capsys.readouterr().out
+    for flag in ("--trace", "--delay-ms", "--ge-p", "--queue-limit", "--transport", "--no-in-order",
+                 "--position-sigma-m", "--size-sigma-rel", "--stress-rate-hz", "--relation-scope", "--json"):
+        assert flag in text
+
+
 def test_record_rejects_bad_options(tmp_path, capsys):
     assert main(["record", "--link", "netem", "--delay-ms", "-3", "--out", str(tmp_path), "--quiet"]) == 2
     assert "delay_ms must be a finite number >= 0, got -3" in capsys.readouterr().err
