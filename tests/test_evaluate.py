@@ -198,6 +198,13 @@ def test_noise_on_load_is_seeded_and_counts():
     assert len(ses.arrivals[0].update.new_objects) == 2  # the session itself is untouched
 
 
+def test_ground_truth_assets_must_be_in_the_database():
+    other = AssetDatabase([r for r in ASSETS.records if r.cls != "sofa"], {r.asset_id: ASSETS.mesh(r.asset_id)
+                                                                         for r in ASSETS.records if r.cls != "sofa"})
+    with pytest.raises(EvaluationError, match=r"2 ground-truth assets are not in the asset database .* 'sofa-0'"):
+        evaluate_session(_session(), Passthrough(other), "p", other)
+
+
 def test_config_errors():
     with pytest.raises(ValueError, match="unknown pacing 'slow'; expected one of: realtime, afap"):
         EvalConfig(pacing="slow")

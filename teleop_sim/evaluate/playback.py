@@ -178,6 +178,12 @@ def evaluate_session(session: SessionData, generator, method: str, assets: Asset
     noise = noise or NoiseConfig()
     gt = session.ground_truth
     gt_by_id = gt.object_by_id()
+    unknown = sorted({o.asset_id for o in gt.objects if o.asset_id is not None and o.asset_id not in assets})
+    if unknown:
+        raise EvaluationError(
+            f"session {session.session_id}: {len(unknown)} ground-truth assets are not in the asset database "
+            f"({len(assets)} assets), e.g. {unknown[0]!r}; evaluate with the database the session was "
+            f"recorded with (--assets DIR)")
     arrivals = session.arrivals
     received_ids = {o.id for a in arrivals for o in a.update.new_objects}
     noisy = apply_noise([a.update for a in arrivals],
