@@ -173,12 +173,11 @@ def _objects_to_json(objects: Sequence[SceneObject]) -> list[dict]:
     """Encode objects with vectorised rounding (one numpy call per update, not per float)."""
     if not objects:
         return []
+    bx = [o.box for o in objects]
     boxes = np.empty((len(objects), 7))
-    for i, o in enumerate(objects):
-        b = o.box
-        boxes[i, :3] = b.centre
-        boxes[i, 3:6] = b.size
-        boxes[i, 6] = b.yaw
+    boxes[:, :3] = [b.centre for b in bx]
+    boxes[:, 3:6] = [b.size for b in bx]
+    boxes[:, 6] = [b.yaw for b in bx]
     boxes = np.round(boxes, FLOAT_DECIMALS)
     feats = [o.shape_feature for o in objects]
     try:  # the common case: every object has a feature of one length
