@@ -26,7 +26,6 @@ import argparse
 import functools
 import inspect as _inspect
 import json
-import math
 import re
 import sys
 import warnings

@@ -1,7 +1,6 @@
 """Tests of session recording and the record / inspect commands."""
 
 import json
-import os
 import shutil
 import subprocess
 from pathlib import Path

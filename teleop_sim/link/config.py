@@ -7,7 +7,7 @@ The model is chosen by name (:data:`MODELS`); each field's comment is its help t
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass, field, fields
+from dataclasses import asdict, dataclass, fields
 
 #: Link model names (see :mod:`teleop_sim.link.links`).
 MODELS: tuple[str, ...] = ("ideal", "netem", "trace")
