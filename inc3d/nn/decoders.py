@@ -63,8 +63,15 @@ class BoxDecoder(nn.Module):
         super().__init__()
         self.residual, self.yaw_bins = residual, int(yaw_bins)
         self.centre_step, self.size_step = float(centre_step), float(size_step)
-        out = 6 + (2 * self.yaw_bins if self.yaw_bins else 2)
-        self.net = _head([2 * hidden_dim + class_dim + BOX_CODE_DIM, hidden_dim, hidden_dim, out])
+        width_in = 2 * hidden_dim + class_dim + BOX_CODE_DIM
+        # two sub-heads: centre/size corrections and yaw, so that the yaw classification does
+        # not dominate the hidden layers that the (small) centre/size corrections need
+        self.net = _head([width_in, hidden_dim, hidden_dim, 6])
+        # a node-local path (class + own box only) added to the graph path: it learns the
+        # per-object priors (height on the floor, class sizes) quickly, without the variance
+        # that the 2H graph inputs add to the gradient
+        self.local_net = _head([class_dim + BOX_CODE_DIM, hidden_dim, hidden_dim, 6])
+        self.yaw_net = _head([width_in, hidden_dim, hidden_dim, 2 * self.yaw_bins if self.yaw_bins else 2])
         if self.yaw_bins:
             width = 2 * math.pi / self.yaw_bins
             self.register_buffer("bin_centres", torch.arange(self.yaw_bins, dtype=torch.float32) * width)
@@ -81,24 +88,26 @@ class BoxDecoder(nn.Module):
         return torch.remainder(torch.round(yaw / self.bin_width), self.yaw_bins).long()
 
     def reset_parameters(self):
-        for m in self.net:
+        for m in list(self.net) + list(self.local_net) + list(self.yaw_net):
             if isinstance(m, nn.Linear):
                 m.reset_parameters()
-        last = self.net[-1]
         with torch.no_grad():
+            self.net[-1].bias.zero_()
+            self.local_net[-1].bias.zero_()
+            self.yaw_net[-1].bias.zero_()
             if self.residual:
-                last.weight[:6].zero_()
-                last.bias.zero_()
+                self.net[-1].weight.zero_()
+                self.local_net[-1].weight.zero_()
                 if not self.yaw_bins:
-                    last.weight[6:].zero_()
-            else:
-                last.bias.zero_()
-                if not self.yaw_bins:
-                    last.bias[6] = 1.0
+                    self.yaw_net[-1].weight.zero_()
+            elif not self.yaw_bins:
+                self.yaw_net[-1].bias[0] = 1.0
 
     def forward(self, feat: NodeFeaturizer, h: torch.Tensor, cls_emb: torch.Tensor, eg: torch.Tensor,
                 boxes_in: torch.Tensor) -> tuple[torch.Tensor, dict]:
-        d = self.net(torch.cat([h, cls_emb, eg, feat.box_code(boxes_in)], dim=1))
+        code = feat.box_code(boxes_in)
+        x = torch.cat([h, cls_emb, eg, code], dim=1)
+        d = torch.cat([self.net(x) + self.local_net(torch.cat([cls_emb, code], dim=1)), self.yaw_net(x)], dim=1)
         aux: dict = {}
         if self.residual:
             centre = boxes_in[:, :3] + d[:, :3] * self.centre_step
@@ -141,22 +150,26 @@ class ShapeDecoder(nn.Module):
         self.residual = residual
         self.net = _head([2 * hidden_dim + class_dim + BOX_CODE_DIM + feature_dim, hidden_dim, hidden_dim,
                           feature_dim])
+        self.local_net = _head([class_dim + BOX_CODE_DIM + feature_dim, hidden_dim, hidden_dim, feature_dim])
         self.reset_parameters()
 
     def reset_parameters(self):
-        for m in self.net:
+        for m in list(self.net) + list(self.local_net):
             if isinstance(m, nn.Linear):
                 m.reset_parameters()
-        last = self.net[-1]
         with torch.no_grad():
-            last.bias.zero_()
-            if self.residual:
-                last.weight.zero_()
+            for last in (self.net[-1], self.local_net[-1]):
+                last.bias.zero_()
+                if self.residual:
+                    last.weight.zero_()
 
     def forward(self, feat: NodeFeaturizer, h: torch.Tensor, cls_emb: torch.Tensor, eg: torch.Tensor,
                 boxes: torch.Tensor, features_in: torch.Tensor) -> torch.Tensor:
         f_code = feat.feature_code(features_in)
-        d = self.net(torch.cat([h, cls_emb, eg, feat.box_code(boxes), f_code], dim=1))
+        # the layout conditions the shape, but the shape loss does not move the layout
+        code = feat.box_code(boxes.detach())
+        d = self.net(torch.cat([h, cls_emb, eg, code, f_code], dim=1)) + \
+            self.local_net(torch.cat([cls_emb, code, f_code], dim=1))
         base = f_code if self.residual else torch.zeros_like(f_code)
         return feat.feature_mean + (base + d) * feat.feature_std
 

@@ -3,12 +3,14 @@
 A node of the scene graph is ``(class, centre, size, yaw, shape feature)``. The network sees
 
     x_i = [ E_cls[class_i],  (centre_i - mu_c) / sigma_c,  (log size_i - mu_s) / sigma_s,
-            cos yaw_i, sin yaw_i,  (f_i - mu_f) / sigma_f ]
+            cos yaw_i, sin yaw_i,  bottom_i, top_i,  (f_i - mu_f) / sigma_f ]
 
 where the statistics ``mu, sigma`` are computed once on the training scenes
 (:meth:`NormStats.from_scenes`) and stored in the model as buffers, so a checkpoint carries
 them. Yaw enters as ``(cos, sin)`` so that it has no discontinuity at +-pi. Sizes are normalised
-in log space (sizes are positive and their errors are relative).
+in log space (sizes are positive and their errors are relative). ``bottom = c_z - s_z / 2`` and
+``top = c_z + s_z / 2`` (metres) make contact with the floor or a supporting object a linear
+function of the input: without them the model did not learn to correct heights (docs/model.md).
 
 A missing shape feature (``None``) is encoded as the feature mean (zeros after normalisation).
 """
@@ -26,8 +28,8 @@ from torch import nn
 from inc3d.graph import Scene, SceneObject
 from inc3d.vocab import Vocabulary
 
-#: Width of the normalised box encoding: 3 centre + 3 log-size + cos + sin.
-BOX_CODE_DIM = 8
+#: Width of the box encoding: 3 centre + 3 log-size (normalised) + cos + sin + bottom + top (m).
+BOX_CODE_DIM = 10
 _MIN_STD = 1e-3
 
 
@@ -163,10 +165,13 @@ class NodeFeaturizer(nn.Module):
             getattr(self, name).copy_(torch.as_tensor(getattr(stats, name)))
 
     def box_code(self, boxes: torch.Tensor) -> torch.Tensor:
-        """(n, 7) raw boxes -> (n, 8) normalised code."""
+        """(n, 7) raw boxes -> (n, 10) code: normalised centre and log-size, cos/sin yaw, and the
+        box's bottom and top heights in metres (so that "stands on the floor" is a linear feature)."""
         c = (boxes[:, :3] - self.centre_mean) / self.centre_std
         s = (torch.log(boxes[:, 3:6].clamp_min(1e-6)) - self.log_size_mean) / self.log_size_std
-        return torch.cat([c, s, torch.cos(boxes[:, 6:7]), torch.sin(boxes[:, 6:7])], dim=1)
+        half = 0.5 * boxes[:, 5:6]
+        return torch.cat([c, s, torch.cos(boxes[:, 6:7]), torch.sin(boxes[:, 6:7]),
+                          boxes[:, 2:3] - half, boxes[:, 2:3] + half], dim=1)
 
     def feature_code(self, features: torch.Tensor) -> torch.Tensor:
         """(n, D) raw features (NaN = unknown) -> (n, D) normalised (unknown -> 0)."""

@@ -6,6 +6,7 @@ import argparse
 
 from inc3d.train.augment import InputNoiseConfig
 from inc3d.train.curriculum import CurriculumConfig
+from inc3d.train.losses import LossWeights
 from inc3d.nn import ModelConfig
 from inc3d.train.trainer import TrainConfig, train_from_config
 
@@ -26,6 +27,7 @@ def register(subparsers) -> None:
     p.add_argument("--batch-size", type=int, default=TrainConfig.batch_size, help="sequences per batch")
     p.add_argument("--weight-decay", type=float, default=TrainConfig.weight_decay,
                    help="AdamW decoupled weight decay (0: Adam)")
+    p.add_argument("--yaw-ce", type=float, default=LossWeights.yaw_ce, help="weight of the yaw-bin cross-entropy")
     p.add_argument("--hidden", type=int, default=ModelConfig.hidden_dim, help="hidden width H")
     p.add_argument("--layers", type=int, default=ModelConfig.num_layers, help="triplet GCN layers")
     p.add_argument("--absolute", action="store_true", help="decoders predict absolute boxes, not corrections")
@@ -34,6 +36,7 @@ def register(subparsers) -> None:
     p.add_argument("--ramp", type=float, default=CurriculumConfig.ramp_fraction,
                    help="curriculum: fraction of epochs until all steps are used")
     p.add_argument("--max-rooms", type=int, default=0, help="use at most this many training rooms (0: all)")
+    p.add_argument("--max-val-rooms", type=int, default=0, help="validate on at most this many rooms (0: all)")
     p.add_argument("--max-minutes", type=float, default=0.0, help="stop after this wall time (0: no limit)")
     p.add_argument("--threads", type=int, default=1, help="torch CPU threads")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
@@ -51,7 +54,7 @@ def run(args: argparse.Namespace) -> int:
         data=args.data, category=args.category, method=args.method, epochs=args.epochs, seed=args.seed,
         out=args.out, lr=args.lr, batch_size=args.batch_size, weight_decay=args.weight_decay,
         model=ModelConfig(hidden_dim=args.hidden, num_layers=args.layers, residual=not args.absolute),
-        noise=noise, curriculum=CurriculumConfig(ramp_fraction=args.ramp), max_train_rooms=args.max_rooms,
+        loss=LossWeights(yaw_ce=args.yaw_ce), noise=noise, curriculum=CurriculumConfig(ramp_fraction=args.ramp), max_train_rooms=args.max_rooms, max_val_rooms=args.max_val_rooms,
         max_minutes=args.max_minutes, num_threads=args.threads, progress=not args.no_progress,
     )
     path = train_from_config(cfg)

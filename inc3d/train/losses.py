@@ -25,10 +25,12 @@ class LossWeights:
 
     layout: float = 5.0  # lambda_1
     shape: float = 1.0  # lambda_2
+    yaw_ce: float = 0.1  # weight of the yaw-bin cross-entropy inside L_layout (yaw bins only)
 
     def __post_init__(self):
-        if self.layout < 0 or self.shape < 0:
-            raise ValueError(f"loss weights must be >= 0, got layout={self.layout}, shape={self.shape}")
+        if self.layout < 0 or self.shape < 0 or self.yaw_ce < 0:
+            raise ValueError(f"loss weights must be >= 0, got layout={self.layout}, shape={self.shape}, "
+                             f"yaw_ce={self.yaw_ce}")
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -53,18 +55,20 @@ def layout_loss(pred: torch.Tensor, target: torch.Tensor, yaw_term: torch.Tensor
     return centre + size + yaw
 
 
-def binned_yaw_loss(box_decoder, aux: dict, true_yaw: torch.Tensor) -> torch.Tensor:
-    """Yaw term with bins: cross-entropy on the true bin + L1 of the wrapped yaw through that bin.
+def binned_yaw_loss(box_decoder, aux: dict, true_yaw: torch.Tensor, ce_weight: float = 0.1) -> torch.Tensor:
+    """Yaw term with bins: ``ce_weight`` x cross-entropy on the true bin + L1 of the wrapped yaw
+    through that bin.
 
     Args:
         box_decoder: the :class:`inc3d.nn.BoxDecoder` (bin centres and widths).
         aux: its ``yaw_logits`` (n, K) and ``yaw_res`` (n, K).
         true_yaw: (n,) radians.
+        ce_weight: weight of the cross-entropy (nats) against the L1 (radians).
     """
     bins = box_decoder.bin_of(true_yaw)
     ce = torch.nn.functional.cross_entropy(aux["yaw_logits"], bins)
     yaw = box_decoder.yaw_from_bins(aux["yaw_logits"], aux["yaw_res"], bins)
-    return ce + wrap_tensor(yaw - true_yaw).abs().mean()
+    return ce_weight * ce + wrap_tensor(yaw - true_yaw).abs().mean()
 
 
 def shape_loss(pred: torch.Tensor, target: torch.Tensor) -> torch.Tensor:

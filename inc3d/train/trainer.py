@@ -60,6 +60,7 @@ class TrainConfig:
     noise: InputNoiseConfig = field(default_factory=InputNoiseConfig)
     curriculum: CurriculumConfig = field(default_factory=CurriculumConfig)  # enabled set from the method
     max_train_rooms: int = 0  # use at most this many training rooms (0: all)
+    max_val_rooms: int = 0  # validate on at most this many validation rooms (0: all)
     max_minutes: float = 0.0  # stop after the epoch that passes this wall time (0: no limit)
     num_threads: int = 1  # torch CPU threads
     progress: bool = True  # tqdm progress bar
@@ -73,7 +74,7 @@ class TrainConfig:
             raise ValueError(f"weight_decay must be >= 0, got {self.weight_decay}")
         if self.batch_size < 1:
             raise ValueError(f"batch_size must be >= 1, got {self.batch_size}")
-        if self.max_train_rooms < 0 or self.max_minutes < 0 or self.num_threads < 1:
+        if self.max_train_rooms < 0 or self.max_val_rooms < 0 or self.max_minutes < 0 or self.num_threads < 1:
             raise ValueError(f"max_train_rooms and max_minutes must be >= 0 and num_threads >= 1, got "
                              f"{self.max_train_rooms}, {self.max_minutes}, {self.num_threads}")
         from inc3d.methods import method_spec
@@ -169,7 +170,7 @@ def run_batch(net: SceneGraphNet, seqs: Sequence[Sequence[StepBatch]], weights: 
         p_boxes, p_feats, cls_out, aux = forward_step(net, steps, [caches[i] for i in active],
                                                       [cls_states[i] for i in active])
         gt_boxes = torch.cat([s.boxes_gt for s in steps])
-        yaw_term = binned_yaw_loss(net.box_decoder, aux, gt_boxes[:, 6]) if aux else None
+        yaw_term = binned_yaw_loss(net.box_decoder, aux, gt_boxes[:, 6], weights.yaw_ce) if aux else None
         loss, parts = total_loss(p_boxes, p_feats, gt_boxes, torch.cat([s.feats_gt for s in steps]), weights,
                                  yaw_term)
         n = gt_boxes.shape[0]
@@ -355,6 +356,8 @@ def train_from_config(config: TrainConfig) -> Path:
     val = load_split(data, config.category, "val", assets)
     if config.max_train_rooms:
         train = train[:config.max_train_rooms]
+    if config.max_val_rooms:
+        val = val[:config.max_val_rooms]
     path = checkpoint_path(config.out, config.method, config.category)
     path.parent.mkdir(parents=True, exist_ok=True)
     trainer = Trainer(config, train, val, assets.feature_dim, log_path=path.with_suffix(".log.csv"))
