@@ -3,20 +3,25 @@
     python benchmarks/bench_record.py                 # everything, a few seconds of data each
     python benchmarks/bench_record.py --only delays   # just the LTE delay table
 
-Sections:
+    python benchmarks/bench_record.py --only streaming --repeats 8   # just the recording-path figure
 
-1. ``sessions``: whole sessions of generated living rooms, ``record_session`` end to end (robot
-   planning, perception, relation rules, link, comparison streams, log writing), with and
-   without comparison streams. Reported as sessions/s and updates/s; these rooms have ~5
-   updates each, so this number is dominated by per-session work (the sequence planner and the
-   relation rules of the world), not by per-update work.
-2. ``streaming``: the per-update recording path on its own: the robot's updates are prepared
-   first (planning, perception, relation rules: timed and reported separately), then timed:
-   encoding every update, the link model, and writing the log file (open, all messages, close).
-   Run on one *building*: ``--building`` generated rooms tiled on a grid and toured room after
-   room (each room's own sequence plan), so that one session has hundreds of updates (stress mode,
-   30 Hz) and per-file costs are amortised as in a long session.
-   The target is >= 20,000 updates/s of wall time.
+Sections (each prints updates/s of wall time *and* per CPU second of this process, and the load
+average: on a shared machine the CPU-time rate is the steadier number):
+
+1. ``streaming`` -- **the recording-path figure** (issue 3: >= 20,000 updates/s of wall time):
+   the per-update path on its own. The robot's updates are prepared first (planning,
+   perception, relation rules: reported separately, not timed), then timed: encoding every
+   update and the ground truth, the link model, and writing the log file (open, all messages,
+   close with fsync and atomic rename). Run on one *building*: ``--building`` generated rooms
+   tiled on a grid and toured room after room (each room's own sequence plan), so that one
+   session has hundreds of updates (stress mode, 30 Hz) and per-file costs are amortised as in a
+   long teleoperation session.
+2. ``sessions``: whole sessions of ordinary generated living rooms, ``record_session`` end to
+   end (robot planning, perception, relation rules, link, comparison streams, log writing), with
+   and without comparison streams. These rooms have ~5 updates each, so this rate is dominated
+   by per-session work (the sequence planner and the relation rules of the world), not by
+   per-update work: it is the throughput of ``teleop-sim record`` on small rooms, not the
+   recording path.
 3. ``delays``: delay of one 2 KB update and of one raw RGB-D frame (1,536,000 bytes) on an empty
    link, for mahimahi uplink traces, over ``--samples`` send times spread uniformly over the
    trace period (no base delay: the link part only). p50 and p95 in ms.
@@ -38,6 +43,15 @@ from inc3d.graph import Box, Relation, Scene, SceneObject  # noqa: E402
 from teleop_sim.link import LinkConfig, make_link  # noqa: E402
 from teleop_sim.record import SessionConfig, prepare_session, record_session  # noqa: E402
 from teleop_sim.robot import RobotConfig  # noqa: E402
+
+
+RECORDING_PATH_NOTE = """\
+  The recording-path figure (issue 3: >= 20,000 updates/s of wall time) is (1): the work the
+  recorder does per update (encode, link, write the log), measured on one long session so that
+  per-file costs are amortised as in a real teleoperation session. (2) divides the same work
+  plus once-per-session robot planning and relation rules by rooms of ~5 updates each, so it
+  measures per-session cost, not the per-update path. On a shared machine, CPU-time rates are
+  the steadier figure; wall-time rates drop with the load average."""
 
 
 def tile_plan(rooms: list[Scene], building: Scene):
@@ -92,19 +106,41 @@ def tile_rooms(rooms: list[Scene], gap: float = 3.0) -> Scene:
     return Scene(f"building-{len(rooms)}", rooms[0].room_type, objects, relations, floor)
 
 
-def bench_sessions(rooms, assets, link: LinkConfig, out: Path) -> None:
+def _load() -> str:
+    import os
+
+    if not hasattr(os, "getloadavg"):
+        return "load average n/a"
+    return f"load average {os.getloadavg()[0]:.2f} on {os.cpu_count()} CPUs"
+
+
+def _timed(fn):
+    """(result, wall seconds, CPU seconds of this process) of ``fn()``."""
+    t0, c0 = time.perf_counter(), time.process_time()
+    res = fn()
+    return res, time.perf_counter() - t0, time.process_time() - c0
+
+
+def bench_sessions(rooms, assets, link: LinkConfig, out: Path, repeats: int) -> dict:
+    """Whole sessions, one per room, ``record_session`` end to end (planning included)."""
     record_session(rooms[0], out / "warmup.mcap", SessionConfig(link=link), 0, assets)  # imports, trace load
+    best = {}
     for label, streams in (("without streams", ()), ("with 3 comparison streams", None)):
         cfg = SessionConfig(link=link) if streams is None else SessionConfig(link=link, streams=streams)
-        t0 = time.perf_counter()
-        n = sum(record_session(r, out / f"{r.scene_id}.mcap", cfg, i, assets).updates_sent
-                for i, r in enumerate(rooms))
-        dt = time.perf_counter() - t0
-        print(f"  sessions {label}: {len(rooms)} sessions, {n} updates in {dt:.2f} s = "
-              f"{len(rooms) / dt:.1f} sessions/s, {n / dt:,.0f} updates/s")
+        for k in range(repeats):
+            n, dt, dc = _timed(lambda: sum(record_session(r, out / f"{r.scene_id}.mcap", cfg, i, assets).updates_sent
+                                           for i, r in enumerate(rooms)))
+            print(f"  sessions {label}, run {k + 1}: {len(rooms)} sessions, {n} updates in {dt:.3f} s wall "
+                  f"({dc:.3f} s CPU) = {n / dt:,.0f} updates/s of wall time, {n / max(dc, 1e-9):,.0f} per CPU second "
+                  f"({len(rooms) / dt:.1f} sessions/s)")
+            w, c = best.get(label, (0.0, 0.0))
+            best[label] = (max(w, n / dt), max(c, n / max(dc, 1e-9)))
+    for label, (w, c) in best.items():
+        print(f"  (2) whole sessions {label}: best {w:,.0f} updates/s of wall time, {c:,.0f} per CPU second; {_load()}")
+    return best
 
 
-def bench_streaming(rooms, assets, link: LinkConfig, out: Path, repeats: int) -> float:
+def bench_streaming(rooms, assets, link: LinkConfig, out: Path, repeats: int) -> tuple[float, float]:
     building = tile_rooms(rooms)
     # the rooms' own relations (what the rules give at zero noise): the world's rules on ~1000
     # objects at once take minutes; their per-room cost is in section 1
@@ -114,22 +150,21 @@ def bench_streaming(rooms, assets, link: LinkConfig, out: Path, repeats: int) ->
     sent = prepare_session(building, cfg, 0, assets, plan=plan)
     t_prep = time.perf_counter() - t0
     print(f"  building of {len(rooms)} rooms: {len(building)} objects, {len(sent)} updates; robot preparation "
-          f"(per-room planning + perception) {t_prep:.2f} s")
-    best = 0.0
+          f"(per-room planning + perception, not timed below) {t_prep:.2f} s")
+    record_session(building, out / "building.mcap", cfg, 0, assets, plan=plan, sent=sent)  # warm-up
+    walls, cpus = [], []
     for k in range(repeats):
-        t0, c0 = time.perf_counter(), time.process_time()
-        res = record_session(building, out / "building.mcap", cfg, 0, assets, plan=plan, sent=sent)
-        dt, dc = time.perf_counter() - t0, time.process_time() - c0
-        best = max(best, res.updates_sent / dt)
+        res, dt, dc = _timed(lambda: record_session(building, out / "building.mcap", cfg, 0, assets, plan=plan,
+                                                    sent=sent))
+        walls.append(res.updates_sent / dt)
+        cpus.append(res.updates_sent / max(dc, 1e-9))
         print(f"  streaming path run {k + 1}: {res.updates_sent} updates ({res.payload_bytes:,} bytes) "
-              f"encoded, linked and written in {dt * 1e3:.1f} ms = {res.updates_sent / dt:,.0f} updates/s of wall "
-              f"time ({res.updates_sent / max(dc, 1e-9):,.0f} per CPU second)")
-    import os
-
-    load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
-    print(f"  streaming path best: {best:,.0f} updates/s (target >= 20,000); load average {load:.1f} "
-          f"on {os.cpu_count()} CPUs")
-    return best
+              f"encoded, linked and written in {dt * 1e3:.1f} ms wall ({dc * 1e3:.1f} ms CPU) = "
+              f"{walls[-1]:,.0f} updates/s of wall time, {cpus[-1]:,.0f} per CPU second")
+    print(f"  (1) per-update recording path: best {max(walls):,.0f} updates/s of wall time (median "
+          f"{float(np.median(walls)):,.0f}), best {max(cpus):,.0f} per CPU second (median "
+          f"{float(np.median(cpus)):,.0f}); target >= 20,000 of wall time; {_load()}")
+    return max(walls), max(cpus)
 
 
 def bench_delays(traces: list[str], samples: int) -> None:
@@ -166,12 +201,14 @@ def main(argv=None) -> int:
             assets = build_asset_database(0)
             n = max(args.rooms, args.building)
             rooms = generate_split("livingroom", "test", n, 0, assets)
-            if args.only in (None, "sessions"):
-                print(f"1. sessions (link: trace {args.trace} + 20 ms):")
-                bench_sessions(rooms[: args.rooms], assets, link, out)
             if args.only in (None, "streaming"):
-                print(f"2. streaming path (link: trace {args.trace} + 20 ms):")
+                print(f"1. per-update recording path, one long session (link: trace {args.trace} + 20 ms):")
                 bench_streaming(rooms[: args.building], assets, link, out, args.repeats)
+            if args.only in (None, "sessions"):
+                print(f"2. whole sessions of ordinary rooms, planning included (link: trace {args.trace} + 20 ms):")
+                bench_sessions(rooms[: args.rooms], assets, link, out, max(1, args.repeats // 2))
+            if args.only in (None, "streaming"):
+                print(RECORDING_PATH_NOTE)
         if args.only in (None, "delays"):
             print(f"3. delays on an empty link, {args.samples} send times spread over each trace:")
             bench_delays([t for t in args.traces.split(",") if t], args.samples)

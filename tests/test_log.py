@@ -248,3 +248,75 @@ def test_lost_channel_records_are_recovered_by_fixed_ids(tmp_path):
     stats = r.link_stats()
     assert stats and all("sequence" in d for d in stats)
     assert topics.LINK_STATS in r.topic_counts()
+
+
+def _random_objects(rng, n, dim):
+    """Objects whose values hit the float formats JSON has: -0.0, 1e-4 steps, large, negative."""
+    objs = []
+    for i in rng.permutation(1000)[:n]:
+        scale = 10.0 ** rng.integers(-6, 5)
+        feat = (rng.normal(size=dim) * scale).astype(rng.choice([np.float32, np.float64]))
+        if rng.random() < 0.2:
+            feat = -np.zeros(dim, np.float32)  # rounds to -0.0
+        objs.append(SceneObject(int(i), ["chair", "sofa", "lamp"][i % 3],
+                                Box(rng.normal(size=3) * scale, rng.uniform(0.01, 3, 3), rng.normal() * 4), feat,
+                                None if rng.random() < 0.3 else f"a-\u00e9\"{rng.integers(4)}"))
+    if n > 2:  # a repeated feature (objects of one asset), once shared and once copied
+        objs[1].shape_feature = objs[0].shape_feature
+        objs[2].shape_feature = objs[0].shape_feature.copy()
+    return objs
+
+
+def test_fast_encoders_give_the_reference_bytes():
+    """encode_update/encode_updates/encode_scene assemble the JSON text from pieces; it must be
+    byte for byte what orjson gives for the documented message dicts."""
+    from teleop_sim.log.schemas import _scene_dict, _update_dict, dumps, encode_updates
+
+    rng = np.random.default_rng(3)
+    for trial in range(150):
+        dim = int(rng.choice([0, 1, 8]))
+        objs = _random_objects(rng, int(rng.integers(0, 8)), dim)
+        if objs and trial % 5 == 0:
+            objs[0].shape_feature = None  # missing feature: the reference path
+        if len(objs) > 1 and trial % 7 == 0:
+            objs[-1].shape_feature = np.zeros(dim + 1, np.float32)  # ragged features
+        ids = [o.id for o in objs]
+        rels = [Relation(a, int(rng.integers(15)), b) for a in ids for b in ids if a != b and rng.random() < 0.3]
+        up = IncrementalUpdate(f"room-{trial}", int(rng.integers(50)), objs, rels)
+        assert encode_update(up, trial, 10 ** 15 + trial) == dumps(_update_dict(up, trial, 10 ** 15 + trial))
+        scene = Scene(f"room-{trial}", "bedroom", objs, rels, rng.normal(size=4) * 5)
+        assert encode_scene(scene) == dumps(_scene_dict(scene))
+    ups = [IncrementalUpdate("r", k, _random_objects(rng, int(rng.integers(0, 4)), 8), []) for k in range(20)]
+    assert encode_updates(ups, range(20), range(20)) == [dumps(_update_dict(u, k, k)) for k, u in enumerate(ups)]
+
+
+def test_fast_mcap_writer_gives_the_stock_writer_bytes():
+    """SessionWriter's mcap writer packs Message records itself; the file must be byte for byte
+    what mcap's own Writer writes (chunk boundaries, message indexes, statistics, CRCs)."""
+    import io
+    import random
+
+    from mcap.writer import CompressionType, Writer
+
+    from teleop_sim.log.writer import _FastWriter
+
+    assert _FastWriter(io.BytesIO())._fast  # the installed mcap has the state the fast path expects
+    rnd = random.Random(5)
+    for trial in range(60):
+        chunk = rnd.choice([40, 300, 4096, 256 * 1024])
+        comp = rnd.choice([CompressionType.ZSTD, CompressionType.NONE])
+        msgs = [(rnd.randint(1, 4), rnd.randint(0, 10 ** 12), rnd.randbytes(rnd.randint(0, 300)),
+                 rnd.randint(0, 10 ** 12), rnd.randint(0, 2 ** 32 - 1)) for _ in range(rnd.randint(0, 50))]
+        files = []
+        for cls in (Writer, _FastWriter):
+            f = io.BytesIO()
+            w = cls(f, chunk_size=chunk, compression=comp, enable_crcs=True, enable_data_crcs=True)
+            w.start(profile=topics.PROFILE, library="teleop_sim")
+            for k in range(4):
+                w.register_channel(f"/t{k}", "json", w.register_schema(f"s{k}", "jsonschema", b"{}"))
+            w.add_metadata("m", {"a": "b"})
+            for m in msgs:
+                w.add_message(*m)
+            w.finish()
+            files.append(f.getvalue())
+        assert files[0] == files[1], f"trial {trial}: chunk {chunk}, {comp}, {len(msgs)} messages"

@@ -17,6 +17,7 @@ Non-finite numbers are refused on encoding (JSON has none).
 from __future__ import annotations
 
 import json
+import operator
 from typing import Any, Sequence
 
 import numpy as np
@@ -169,38 +170,113 @@ def loads(data: bytes | str) -> Any:
     return orjson.loads(data)
 
 
-def _objects_to_json(objects: Sequence[SceneObject]) -> list[dict]:
-    """Encode objects with vectorised rounding (one numpy call per update, not per float)."""
-    if not objects:
-        return []
+def _rounded_boxes(objects: Sequence[SceneObject]) -> np.ndarray:
+    """(n, 7) float64 boxes (centre, size, yaw) rounded to :data:`FLOAT_DECIMALS`."""
     bx = [o.box for o in objects]
     boxes = np.empty((len(objects), 7))
     boxes[:, :3] = [b.centre for b in bx]
     boxes[:, 3:6] = [b.size for b in bx]
     boxes[:, 6] = [b.yaw for b in bx]
-    boxes = np.round(boxes, FLOAT_DECIMALS)
-    feats = [o.shape_feature for o in objects]
-    try:  # the common case: every object has a feature of one length
-        farr = np.round(np.array(feats, dtype=np.float64), FLOAT_DECIMALS)
-        flist = list(farr) if farr.ndim == 2 else None
+    return np.round(boxes, FLOAT_DECIMALS)
+
+
+def _uniform_features(objects: Sequence[SceneObject]) -> np.ndarray | None:
+    """(n, D) float64 rounded shape features when every object has one of one length, else None."""
+    try:
+        farr = np.round(np.array([o.shape_feature for o in objects], dtype=np.float64), FLOAT_DECIMALS)
     except (ValueError, TypeError):
-        flist = None
-    if flist is None:
-        flist = [None if f is None else np.round(f.astype(np.float64), FLOAT_DECIMALS) for f in feats]
-        farr = np.concatenate([f for f in flist if f is not None] or [np.zeros(0)])
+        return None
+    return farr if farr.ndim == 2 else None
+
+
+def _check_finite(objects: Sequence[SceneObject], boxes: np.ndarray, farr: np.ndarray) -> None:
     if not (np.isfinite(boxes).all() and np.isfinite(farr).all()):
         bad = [o.id for o in objects if not np.isfinite(o.box.as_array()).all()
                or (o.shape_feature is not None and not np.isfinite(o.shape_feature).all())]
         raise ValueError(f"objects {bad} have non-finite box or shape-feature values; JSON cannot carry them")
+
+
+def _objects_to_json(objects: Sequence[SceneObject]) -> list[dict]:
+    """Encode objects as JSON-ready dicts with vectorised rounding (one numpy call per batch, not
+    per float). This is the reference encoding; :func:`_encode_objects` gives its exact bytes faster."""
+    if not objects:
+        return []
+    boxes = _rounded_boxes(objects)
+    farr = _uniform_features(objects)
+    flist = None if farr is None else list(farr)
+    if flist is None:
+        flist = [None if o.shape_feature is None else np.round(o.shape_feature.astype(np.float64), FLOAT_DECIMALS)
+                 for o in objects]
+        farr = np.concatenate([f for f in flist if f is not None] or [np.zeros(0)])
+    _check_finite(objects, boxes, farr)
     bl = boxes.tolist()
     return [{"id": o.id, "cls": o.cls, "box": {"centre": b[:3], "size": b[3:6], "yaw": b[6]},
              "shape_feature": f, "asset_id": o.asset_id} for o, b, f in zip(objects, bl, flist)]
+
+
+_OBJECT_JSON = (b'{"id":%d,"cls":%b,"box":{"centre":[%b,%b,%b],"size":[%b,%b,%b],"yaw":%b},'
+                b'"shape_feature":%b,"asset_id":%b}')
+
+
+def _feature_texts(farr: np.ndarray, dedupe: bool) -> list[bytes]:
+    """JSON text of each row of a rounded (n, D) feature array; with ``dedupe``, rows that repeat
+    (ground-truth objects of one asset carry its feature) are formatted once."""
+    if not dedupe:
+        return _row_texts(farr)
+    first: dict[bytes, int] = {}
+    index = [first.setdefault(r.tobytes(), len(first)) for r in farr]  # exact bits: -0.0 != 0.0
+    if len(first) < len(index):
+        uniq = np.unique(np.array(index), return_index=True)[1]
+        rows = _row_texts(farr[uniq])
+        return [rows[i] for i in index]
+    return _row_texts(farr)
+
+
+def _row_texts(farr: np.ndarray) -> list[bytes]:
+    text = dumps(farr)  # b"[[a,b],[c,d]]": one orjson call formats every float
+    return [b"[" + r + b"]" for r in text[2:-2].split(b"],[")]
+
+
+def _encode_objects(objects: Sequence[SceneObject], dedupe_features: bool = False) -> list[bytes]:
+    """Per object, the exact bytes ``dumps`` gives for its :func:`_objects_to_json` dict, built
+    from one orjson call per column group instead of one dict and one call per object."""
+    if not objects:
+        return []
+    farr = _uniform_features(objects)
+    if farr is None:  # missing or ragged features: the reference path
+        return [dumps(d) for d in _objects_to_json(objects)]
+    boxes = _rounded_boxes(objects)
+    _check_finite(objects, boxes, farr)
+    tok = dumps(boxes.ravel().tolist())[1:-1].split(b",")
+    feats = _feature_texts(farr, dedupe_features)
+    try:
+        cls = {c: dumps(c) for c in {o.cls for o in objects}}
+        asset = {a: dumps(a) for a in {o.asset_id for o in objects}}
+        return [_OBJECT_JSON % (o.id, cls[o.cls], *tok[7 * k:7 * k + 7], f, asset[o.asset_id])
+                for k, (o, f) in enumerate(zip(objects, feats))]
+    except TypeError:  # an unhashable class or asset id, or a non-integer id: the reference path
+        return [dumps(d) for d in _objects_to_json(objects)]
+
+
+_REL_JSON = b"[%d,%d,%d]"
+_REL_FIELDS = operator.attrgetter("subject", "predicate", "object")
+
+
+def _relations_text(relations: Sequence[Relation]) -> bytes:
+    """JSON text of ``[[subject, predicate, object], ...]`` (integers)."""
+    try:
+        return b"[" + b",".join([_REL_JSON % _REL_FIELDS(r) for r in relations]) + b"]"
+    except TypeError:  # a non-numeric field: the reference path
+        return dumps([[int(r.subject), int(r.predicate), int(r.object)] for r in relations])
 
 
 def _object_from_json(d: dict) -> SceneObject:
     b = d["box"]
     return SceneObject(d["id"], d["cls"], Box(b["centre"], b["size"], b["yaw"]), d.get("shape_feature"),
                        d.get("asset_id"))
+
+
+_UPDATE_JSON = b'{"scene_id":%b,"step":%d,"sequence":%d,"send_time_ns":%d,"new_objects":[%b],"new_relations":%b}'
 
 
 def encode_update(update: IncrementalUpdate, sequence: int, send_time_ns: int) -> bytes:
@@ -211,35 +287,40 @@ def encode_update(update: IncrementalUpdate, sequence: int, send_time_ns: int) -
         sequence: robot send counter.
         send_time_ns: robot send time, integer nanoseconds.
     """
-    return dumps({
+    return encode_updates([update], [sequence], [send_time_ns])[0]
+
+
+def encode_updates(updates: Sequence[IncrementalUpdate], sequences: Sequence[int],
+                   send_times_ns: Sequence[int]) -> list[bytes]:
+    """:func:`encode_update` for many updates at once (the recorder's fast path): one vectorised
+    rounding pass and one float-formatting call over all their objects, and each message's text
+    assembled from the pieces. The bytes are exactly those of ``dumps`` on the message dict
+    (key order scene_id, step, sequence, send_time_ns, new_objects, new_relations), as the
+    tests check against :func:`_update_dict`."""
+    encoded = _encode_objects([o for u in updates for o in u.new_objects])
+    scene_ids: dict = {}
+    out, i = [], 0
+    for u, seq, t in zip(updates, sequences, send_times_ns):
+        n = len(u.new_objects)
+        sid = scene_ids.get(u.scene_id)
+        if sid is None:
+            sid = scene_ids[u.scene_id] = dumps(u.scene_id)
+        out.append(_UPDATE_JSON % (sid, int(u.step), int(seq), int(t), b",".join(encoded[i:i + n]),
+                                   _relations_text(u.new_relations)))
+        i += n
+    return out
+
+
+def _update_dict(update: IncrementalUpdate, sequence: int, send_time_ns: int) -> dict:
+    """The ``teleop_sim.RobotUpdate`` message as a dict (the reference :func:`encode_update` encodes)."""
+    return {
         "scene_id": update.scene_id,
         "step": int(update.step),
         "sequence": int(sequence),
         "send_time_ns": int(send_time_ns),
         "new_objects": _objects_to_json(update.new_objects),
         "new_relations": [[int(r.subject), int(r.predicate), int(r.object)] for r in update.new_relations],
-    })
-
-
-def encode_updates(updates: Sequence[IncrementalUpdate], sequences: Sequence[int],
-                   send_times_ns: Sequence[int]) -> list[bytes]:
-    """:func:`encode_update` for many updates at once, with one vectorised rounding pass over all
-    their objects (the recorder's fast path); returns the same bytes as encoding one by one."""
-    objects = [o for u in updates for o in u.new_objects]
-    encoded = _objects_to_json(objects)
-    out, i = [], 0
-    for u, seq, t in zip(updates, sequences, send_times_ns):
-        n = len(u.new_objects)
-        out.append(dumps({
-            "scene_id": u.scene_id,
-            "step": int(u.step),
-            "sequence": int(seq),
-            "send_time_ns": int(t),
-            "new_objects": encoded[i:i + n],
-            "new_relations": [[int(r.subject), int(r.predicate), int(r.object)] for r in u.new_relations],
-        }))
-        i += n
-    return out
+    }
 
 
 def decode_update(data: bytes | dict) -> tuple[IncrementalUpdate, int, int]:
@@ -256,15 +337,25 @@ def decode_update(data: bytes | dict) -> tuple[IncrementalUpdate, int, int]:
     return update, int(d["sequence"]), int(d["send_time_ns"])
 
 
+_SCENE_JSON = b'{"scene_id":%b,"room_type":%b,"floor":%b,"objects":[%b],"relations":%b}'
+
+
 def encode_scene(scene: Scene) -> bytes:
-    """JSON bytes of a ``teleop_sim.GroundTruth`` message."""
-    return dumps({
+    """JSON bytes of a ``teleop_sim.GroundTruth`` message (exactly ``dumps`` of :func:`_scene_dict`)."""
+    return _SCENE_JSON % (dumps(scene.scene_id), dumps(scene.room_type),
+                          dumps(np.round(scene.floor, FLOAT_DECIMALS).tolist()),
+                          b",".join(_encode_objects(scene.objects, dedupe_features=True)), _relations_text(scene.relations))
+
+
+def _scene_dict(scene: Scene) -> dict:
+    """The ``teleop_sim.GroundTruth`` message as a dict (the reference :func:`encode_scene` encodes)."""
+    return {
         "scene_id": scene.scene_id,
         "room_type": scene.room_type,
         "floor": np.round(scene.floor, FLOAT_DECIMALS).tolist(),
         "objects": _objects_to_json(scene.objects),
         "relations": [r.to_list() for r in scene.relations],
-    })
+    }
 
 
 def decode_scene(data: bytes | dict) -> Scene:

@@ -12,8 +12,11 @@ Output bytes are deterministic: the same calls in the same order give the same f
 from __future__ import annotations
 
 import os
+import struct
 from pathlib import Path
 
+from mcap._chunk_builder import ChunkBuilder
+from mcap.records import MessageIndex
 from mcap.writer import CompressionType, Writer
 
 from teleop_sim.log import topics
@@ -23,6 +26,73 @@ from teleop_sim.log.schemas import schema_bytes
 #: Chunk compressions by name.
 COMPRESSIONS: dict[str, CompressionType] = {"zstd": CompressionType.ZSTD, "none": CompressionType.NONE}
 PARTIAL_SUFFIX = ".partial"
+
+#: MCAP Message record head: opcode 0x05, record length, channel id, sequence, log time, publish time.
+_MESSAGE_HEAD = struct.Struct("<BQHIQQ")
+_MESSAGE_OPCODE = 0x05
+_MESSAGE_FIXED = 2 + 4 + 8 + 8
+_MESSAGE_INDEX_OPCODE = 0x07
+
+
+class _MessageIndex(MessageIndex):
+    """mcap's MessageIndex record, written with one ``struct`` call for all its entries (same bytes)."""
+
+    def write(self, stream) -> None:
+        stream.start_record(_MESSAGE_INDEX_OPCODE)
+        stream.write2(self.channel_id)
+        stream.write4(len(self.records) * 16)
+        stream.write(struct.pack(f"<{2 * len(self.records)}Q", *(v for r in self.records for v in r)))
+        stream.finish_record()
+
+
+class _FastWriter(Writer):
+    """mcap's :class:`~mcap.writer.Writer` with a faster :meth:`add_message` (same bytes).
+
+    The stock method builds a ``Message`` record object and writes it field by field through a
+    seekable buffer (about 10 us a message); this one updates the same statistics, chunk index
+    and chunk buffer and packs the record head in one ``struct`` call (and each chunk's message
+    indexes in one call per channel). It reaches the stock
+    writer's private state, so it checks at construction that the state looks as expected and
+    otherwise falls back to the stock method (slower, identical bytes);
+    tests/test_log.py compares the two byte for byte.
+    """
+
+    def __init__(self, *args, **kwargs):
+        super().__init__(*args, **kwargs)
+        cb = getattr(self, "_Writer__chunk_builder", None)
+        buf = getattr(getattr(cb, "record_writer", None), "_buffer", None)
+        self._fast = (type(cb) is ChunkBuilder and hasattr(buf, "tell") and hasattr(buf, "write")
+                      and isinstance(getattr(self, "_Writer__chunk_size", None), int)
+                      and hasattr(self, "_Writer__statistics") and hasattr(self, "_Writer__finalize_chunk"))
+
+    def add_message(self, channel_id: int, log_time: int, data: bytes, publish_time: int, sequence: int = 0):
+        if not self._fast:
+            return super().add_message(channel_id, log_time, data, publish_time, sequence)
+        st = self._Writer__statistics
+        if st.message_count == 0:
+            st.message_start_time = log_time
+        else:
+            st.message_start_time = min(log_time, st.message_start_time)
+        st.message_end_time = max(log_time, st.message_end_time)
+        st.channel_message_counts[channel_id] += 1
+        st.message_count += 1
+        cb = self._Writer__chunk_builder
+        if cb.num_messages == 0:
+            cb.message_start_time = log_time
+        else:
+            cb.message_start_time = min(cb.message_start_time, log_time)
+        cb.message_end_time = max(cb.message_end_time, log_time)
+        index = cb.message_indices.get(channel_id)
+        if not index:
+            index = cb.message_indices[channel_id] = _MessageIndex(channel_id=channel_id, records=[])
+        buf = cb.record_writer._buffer  # re-read: the builder swaps buffers when a chunk ends
+        index.records.append((log_time, buf.tell()))
+        cb.num_messages += 1
+        buf.write(_MESSAGE_HEAD.pack(_MESSAGE_OPCODE, _MESSAGE_FIXED + len(data), channel_id, sequence, log_time,
+                                     publish_time))
+        buf.write(data)
+        if buf.tell() > self._Writer__chunk_size:
+            self._Writer__finalize_chunk()
 
 
 class SessionWriter:
@@ -52,7 +122,7 @@ class SessionWriter:
         self.partial_path = self.path.with_name(self.path.name + PARTIAL_SUFFIX)
         self.path.parent.mkdir(parents=True, exist_ok=True)
         self._file = open(self.partial_path, "wb")
-        self._mcap = Writer(self._file, chunk_size=int(chunk_size), compression=COMPRESSIONS[compression],
+        self._mcap = _FastWriter(self._file, chunk_size=int(chunk_size), compression=COMPRESSIONS[compression],
                             enable_crcs=True, enable_data_crcs=True)
         self._mcap.start(profile=topics.PROFILE, library="teleop_sim")
         self._channels: dict[str, int] = {}
