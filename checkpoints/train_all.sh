@@ -1,19 +1,20 @@
 #!/usr/bin/env bash
 # Reproduce every committed checkpoint (docs/model.md). Two workers, one torch thread each.
-# Usage: bash checkpoints/train_all.sh [DATA_DIR]   (default data/world_big)
+# Usage: bash checkpoints/train_all.sh [DATA_DIR] [OUT_DIR]   (defaults data/world_big, checkpoints)
 set -euo pipefail
 DATA=${1:-data/world_big}
+OUT=${2:-checkpoints}
 if [ ! -f "$DATA/relationships_diningroom_train.json" ]; then
   for c in bedroom livingroom diningroom; do
     teleop-sim world --category "$c" --rooms 2000 --seed 0 --out "$DATA"
   done
 fi
-EPOCHS=${EPOCHS:-12}
+epochs() { case "$1" in bedroom) echo 20;; diningroom) echo 16;; livingroom) echo 12;; *) echo 12;; esac; }
 run() {  # method category
-  inc3d train --data "$DATA" --category "$2" --method "$1" --epochs "$EPOCHS" --seed 0 \
-    --lr 3e-3 --batch-size 8 --max-minutes 3 --out checkpoints --no-progress
+  inc3d train --data "$DATA" --category "$2" --method "$1" --epochs "$(epochs "$2")" --seed 0 \
+    --lr 3e-3 --batch-size 8 --max-val-rooms 100 --out "$OUT" --no-progress
 }
-worker() { for job in "$@"; do run ${job/:/ }; done; }
+worker() { for job in "$@"; do run "${job%%:*}" "${job##*:}"; done; }
 worker incremental3d:livingroom baseline2:livingroom incremental3d:bedroom baseline2:bedroom \
        baseline1:diningroom baseline1:bedroom &
 worker incremental3d_nocurriculum:livingroom incremental3d:diningroom incremental3d_nocurriculum:diningroom \
