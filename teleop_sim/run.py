@@ -37,7 +37,8 @@ import numpy as np
 from inc3d.noise import NOISE_TYPES, PAPER_NOISE_RATES, NoiseConfig
 
 #: Links the job can record over, by name. LTE/3G: mahimahi uplink traces plus a base one-way
-#: delay; wifi: a netem-like 20 Mbit/s link with 1 % packet loss and a reliable transport.
+#: delay; wifi: a netem-like 20 Mbit/s link with 1 % packet loss and a reliable transport;
+#: wifi-lossy: the same with 5 % packet loss and no retransmission (lost updates lose objects).
 LINKS: dict[str, dict] = {
     "ideal": {"model": "ideal"},
     "verizon-lte-up": {"model": "trace", "trace": "verizon-lte-up", "delay_ms": 20.0},
@@ -45,6 +46,8 @@ LINKS: dict[str, dict] = {
     "tmobile-umts-up": {"model": "trace", "trace": "tmobile-umts-up", "delay_ms": 50.0},
     "wifi": {"model": "netem", "rate_mbps": 20.0, "delay_ms": 2.0, "jitter_ms": 1.0, "loss": "bernoulli",
              "loss_rate": 0.01, "transport": "reliable"},
+    "wifi-lossy": {"model": "netem", "rate_mbps": 20.0, "delay_ms": 2.0, "jitter_ms": 1.0, "loss": "bernoulli",
+                   "loss_rate": 0.05, "transport": "unreliable"},
 }
 DEFAULT_METHODS = ("incremental3d", "incremental3d_nocurriculum", "baseline1", "baseline2", "passthrough")
 
@@ -82,13 +85,13 @@ class RunConfig:
     categories: tuple[str, ...] = ("bedroom", "livingroom", "diningroom")  # room categories
     sessions_per_category: int = 20  # rooms per category over the default link
     link: str = "verizon-lte-up"  # default link
-    other_links: tuple[str, ...] = ("tmobile-lte-up", "tmobile-umts-up", "wifi")  # extra links (link table)
+    other_links: tuple[str, ...] = ("tmobile-lte-up", "tmobile-umts-up", "wifi", "wifi-lossy")  # link table
     sessions_per_other_link: int = 2  # rooms per category over each extra link
     methods: tuple[str, ...] = DEFAULT_METHODS  # methods on the default link
     other_link_methods: tuple[str, ...] = ("incremental3d", "passthrough")  # methods on the extra links
     stress_rate_hz: float = 100.0  # > 0: also record sessions_per_other_link rooms at this fixed send rate
     noise_method: str = "incremental3d"  # method of the noise sweep
-    noise_sessions: int = 5  # rooms per category in the noise sweep
+    noise_sessions: int = 10  # rooms per category in the noise sweep
     noise_rates: tuple[float, ...] = PAPER_NOISE_RATES  # rates of each noise kind
     n_points: int = 1000  # surface points per object
     seed: int = 0  # rooms / sessions / noise seed

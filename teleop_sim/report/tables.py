@@ -191,7 +191,8 @@ def link_table(sessions: pd.DataFrame, units: list[dict], method: str = "increme
     Per link: mean wire bytes per update, the scene-graph stream's mean bandwidth (all wire bytes
     over all session time, robot start to last arrival), the end-to-end latency (send to placed meshes, realtime pacing) of ``method``
     (passthrough if absent); then each comparison stream recorded in the logs: bytes per frame,
-    offered load, delivery latency p50/p95 and frames lost.
+    offered load, delivery latency p50/p95 and frames lost. The scene-graph rows also give the share
+    of ground-truth objects missing from the final scene and the F-score (what a lost update costs).
     """
     s = _clean(sessions)
     if method not in set(s["method"]):
@@ -222,7 +223,9 @@ def link_table(sessions: pd.DataFrame, units: list[dict], method: str = "increme
                      "offered kbit/s": 8e-3 * g["wire_bytes_total"].sum() / g["duration_s"].sum()
                      if g["duration_s"].sum() > 0 else math.nan,
                      "latency p50 ms": g["latency_ms_p50"].mean(), "latency p95 ms": g["latency_ms_p95"].mean(),
-                     "lost %": 100.0 * (1 - g["n_updates"].sum() / max(g["n_sent"].sum(), 1))})
+                     "lost %": 100.0 * (1 - g["n_updates"].sum() / max(g["n_sent"].sum(), 1)),
+                     "missing objects %": 100.0 * g["n_missing"].sum() / max(g["n_objects_gt"].sum(), 1),
+                     "F-score": float((g["fscore"] * g["n_objects_gt"]).sum() / max(g["n_objects_gt"].sum(), 1))})
         for (lk, name), acc in sorted(streams.items()):
             if lk != link:
                 continue
