@@ -107,3 +107,43 @@ def test_config_errors_name_what_arrived():
         RobotConfig(speed_mps=0)
     with pytest.raises(ValueError, match="relation_scope must be one of: room, seen, ground_truth; got 'all'"):
         RobotConfig(relation_scope="all")
+
+
+def _reference_relations(objects, assets, config):
+    """derive_relations as first written: every pair's footprint gap (candidate_pairs), every
+    spatial test from scratch. The robot's rules skip far pairs and reuse overlap tests."""
+    from teleop_sim.world.relations import (P, _orient, candidate_pairs, comparison_predicate, is_symmetric,
+                                            spatial_predicate)
+
+    pairs, gaps = candidate_pairs(objects, config)
+    out = set()
+    for i, j in pairs:
+        name = spatial_predicate(objects[i], objects[j], config, gap=float(gaps[i, j]))
+        if name is not None:
+            out.add(Relation(objects[i].id, P[name], objects[j].id))
+    unordered = {_orient(objects, i, j) for i, j in pairs}
+    for i in range(len(objects)):
+        for j in range(i + 1, len(objects)):
+            a, b = objects[i], objects[j]
+            if a.cls == b.cls and a.asset_id is not None and a.asset_id == b.asset_id \
+                    and is_symmetric(a, b, objects, config):
+                unordered.add(_orient(objects, i, j))
+    for a, b in unordered:
+        name = comparison_predicate(objects[a], objects[b], objects, assets, config)
+        if name is not None:
+            out.add(Relation(objects[a].id, P[name], objects[b].id))
+    return sorted(out, key=lambda r: (r.subject, r.predicate, r.object))
+
+
+def test_relation_rules_on_perceived_objects_equal_the_full_computation(world):
+    from teleop_sim.world.relations import RelationConfig, derive_relations
+
+    db, rooms = world
+    configs = (RelationConfig(), RelationConfig(overlap_min=0.0),
+               RelationConfig(neighbours=1, neighbourhood_radius=0.5), RelationConfig(neighbourhood_radius=0.0))
+    for k, room in enumerate(rooms):
+        est = perceive(sorted(room.objects, key=lambda o: o.id), PerceptionNoise(position_sigma_m=0.2),
+                       np.random.default_rng(k))
+        for objs in (room.objects, est, est[:3]):
+            for cfg in configs:
+                assert derive_relations(objs, db, cfg) == _reference_relations(objs, db, cfg)

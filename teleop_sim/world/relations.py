@@ -109,8 +109,15 @@ def direction(s: SceneObject, o: SceneObject, config: RelationConfig) -> str | N
 def spatial_predicate(s: SceneObject, o: SceneObject, config: RelationConfig,
                       gap: float | None = None) -> str | None:
     """The spatial-layer predicate of the ordered pair (s, o), or None (see the module docstring)."""
-    fs, fo = s.box.footprint(), o.box.footprint()
-    overlap = footprint_penetration(fs, fo) > config.overlap_min
+    return _spatial_predicate(s, o, config, s.box.footprint(), o.box.footprint(), gap)
+
+
+def _spatial_predicate(s: SceneObject, o: SceneObject, config: RelationConfig, fs: np.ndarray, fo: np.ndarray,
+                       gap: float | None = None, overlap: bool | None = None) -> str | None:
+    """:func:`spatial_predicate` with the footprints given, and the footprint-overlap test when
+    the caller already knows it (``footprint_penetration(fs, fo) > config.overlap_min``)."""
+    if overlap is None:
+        overlap = footprint_penetration(fs, fo) > config.overlap_min
     if overlap:
         dz = s.box.bottom - o.box.top
         if abs(dz) < config.touch_gap:
@@ -208,6 +215,49 @@ def candidate_pairs(objects: list[SceneObject], config: RelationConfig) -> tuple
     return pairs, gaps
 
 
+#: Slack (metres) of the far-pair test of :func:`_near_pairs`; float error is ~1e-13 m.
+_FAR_SLACK = 1e-6
+
+
+def _near_pairs(objects: list[SceneObject], config: RelationConfig,
+                fps: list[np.ndarray]) -> tuple[set[tuple[int, int]], dict[tuple[int, int], float]]:
+    """:func:`candidate_pairs` without the gaps of pairs too far apart to matter.
+
+    A pair whose centre distance minus both footprint half-diagonals exceeds
+    ``neighbourhood_radius`` (plus :data:`_FAR_SLACK`) has a footprint gap above the radius, so it
+    is neither a neighbour nor an overlap, and :func:`candidate_pairs` never selects it; its gap
+    is not computed. Every other gap is :func:`footprint_gap` of the same arguments, so the pairs
+    and their gaps are exactly those of :func:`candidate_pairs`. Returns the pairs and the gaps
+    by ``(i, j)`` with ``i < j``.
+    """
+    n = len(objects)
+    centres = np.array([o.box.centre[:2] for o in objects], dtype=np.float64).reshape(n, 2)
+    sizes = np.array([o.box.size[:2] for o in objects], dtype=np.float64).reshape(n, 2)
+    reach = 0.5 * np.hypot(sizes[:, 0], sizes[:, 1])
+    lower = np.hypot(*(centres[:, None, :] - centres[None, :, :]).transpose(2, 0, 1)) - reach[:, None] - reach[None, :]
+    far = lower > config.neighbourhood_radius + _FAR_SLACK
+    if not np.isfinite(lower).all():  # non-finite boxes: every gap, exactly as candidate_pairs does
+        far[:] = False
+    gaps: dict[tuple[int, int], float] = {}
+    row: list[list[tuple[float, int, int]]] = [[] for _ in range(n)]
+    for i in range(n):
+        for j in np.flatnonzero(~far[i, i + 1:]).tolist():
+            j += i + 1
+            g = gaps[i, j] = footprint_gap(fps[i], fps[j])
+            row[i].append((g, objects[j].id, j))
+            row[j].append((g, objects[i].id, i))
+    pairs: set[tuple[int, int]] = set()
+    radius, overlap = config.neighbourhood_radius, -config.overlap_min
+    for i in range(n):
+        order = sorted(row[i])
+        near = [j for g, _, j in order if g <= radius][: int(config.neighbours)]
+        near += [j for g, _, j in order if g < overlap and j not in near]
+        for j in near:
+            pairs.add((i, j))
+            pairs.add((j, i))
+    return pairs, gaps
+
+
 def _orient(objects: list[SceneObject], i: int, j: int) -> tuple[int, int]:
     """Subject and object of a comparison edge: the lower id first when the two ids sum to an
     even number, the higher id first otherwise (balances bigger/smaller, taller/shorter without
@@ -229,10 +279,20 @@ def derive_relations(objects: list[SceneObject], assets=None, config: RelationCo
         sorted list of :class:`inc3d.graph.Relation`.
     """
     config = config or RelationConfig()
-    pairs, gaps = candidate_pairs(objects, config)
+    fps = [o.box.footprint() for o in objects]
+    pairs, gaps = _near_pairs(objects, config, fps)
     out: set[Relation] = set()
     for i, j in pairs:
-        name = spatial_predicate(objects[i], objects[j], config, gap=float(gaps[i, j]))
+        gap = gaps[i, j] if i < j else gaps[j, i]
+        # footprint_gap(fps[a], fps[b]) (a < b) is -penetration(fps[a], fps[b]) when that is > 0,
+        # else >= 0, so the overlap test (penetration > overlap_min >= 0) follows from the gap for
+        # (a, b); for (b, a) too when the gap is >= 0 and overlap_min is far above float error
+        # (the penetration of the swapped pair differs by ~1e-13 m at most); else it is computed
+        if i < j:
+            overlap = -gap > config.overlap_min
+        else:
+            overlap = False if gap >= 0 and config.overlap_min >= _FAR_SLACK else None
+        name = _spatial_predicate(objects[i], objects[j], config, fps[i], fps[j], gap, overlap)
         if name is not None:
             out.add(Relation(objects[i].id, P[name], objects[j].id))
     unordered = {_orient(objects, i, j) for i, j in pairs}
