@@ -121,7 +121,7 @@ def build_report(results_dir: str | os.PathLike, name: str, reports_root: str | 
                           "Noise injected on load (Appendix A.2): exactly floor(p N) nodes or edges of each session."))
 
     lt = tables.link_table(all_sessions, units)
-    parts.append(_section("Link comparison", tables.markdown(lt, 1),
+    parts.append(_section("Link comparison", tables.markdown(lt, 1, col_digits={"F-score": 3}),
                           "Scene-graph updates against raw RGB-D and point-cloud streaming over the very same links "
                           "(the comparison streams are recorded in each log on a copy of the link). "
                           "For the scene-graph stream the latency is end to end (robot send to placed meshes); "
