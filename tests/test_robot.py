@@ -147,3 +147,21 @@ def test_relation_rules_on_perceived_objects_equal_the_full_computation(world):
         for objs in (room.objects, est, est[:3]):
             for cfg in configs:
                 assert derive_relations(objs, db, cfg) == _reference_relations(objs, db, cfg)
+
+
+def test_planner_clusters_equal_dbscan():
+    """plan_sequence clusters with min_samples = 1 through the k-d tree directly; the labels must
+    be DBSCAN's (after the planner's renumbering), ties at exactly eps included."""
+    from sklearn.cluster import DBSCAN
+
+    from inc3d.datasets.sequences import SequenceConfig, _cluster_objects
+
+    rng = np.random.default_rng(0)
+    for trial in range(200):
+        n = int(rng.integers(1, 40))
+        c = rng.integers(0, 6, (n, 2)).astype(float) if trial % 2 else rng.uniform(0, 8, (n, 2))
+        for eps in (0.5, 1.0, 2.0):
+            raw = DBSCAN(eps=eps, min_samples=1, algorithm="kd_tree").fit(c).labels_
+            first = {}
+            expected = [first.setdefault(int(v), len(first)) for v in raw]
+            assert _cluster_objects(c, SequenceConfig(eps=eps)).tolist() == expected

@@ -246,11 +246,14 @@ def _floor_centres(objects: Sequence[SceneObject]) -> np.ndarray:
 def _cluster_objects(centres: np.ndarray, config: SequenceConfig) -> np.ndarray:
     """(N,) int cluster label per object (objects already sorted by id), renumbered 0..K-1 by
     first appearance; DBSCAN noise becomes singleton clusters."""
-    from sklearn.cluster import DBSCAN  # imported here: sklearn is slow to import
-
     # a k-d tree gives the same (exact) neighbourhoods as brute force, without the OpenMP
     # start-up of sklearn's brute-force path, which costs tens of ms on a busy machine
-    raw = DBSCAN(eps=config.eps, min_samples=config.min_samples, algorithm="kd_tree").fit(centres).labels_
+    if config.min_samples == 1:
+        raw = _single_linkage_labels(centres, config.eps)
+    else:
+        from sklearn.cluster import DBSCAN  # imported here: sklearn is slow to import
+
+        raw = DBSCAN(eps=config.eps, min_samples=config.min_samples, algorithm="kd_tree").fit(centres).labels_
     labels = np.empty(len(raw), dtype=np.int64)
     mapping: dict[int, int] = {}
     for i, lab in enumerate(raw):
@@ -258,6 +261,35 @@ def _cluster_objects(centres: np.ndarray, config: SequenceConfig) -> np.ndarray:
         if key not in mapping:
             mapping[key] = len(mapping)
         labels[i] = mapping[key]
+    return labels
+
+
+def _single_linkage_labels(centres: np.ndarray, eps: float) -> np.ndarray:
+    """DBSCAN's clusters for ``min_samples = 1`` without the estimator's overhead (~0.5 ms a call).
+
+    Every point is then a core point, and a DBSCAN cluster is the set of points reachable from
+    its seed through eps-neighbourhoods, whatever the visiting order. The neighbourhoods are the
+    ones ``DBSCAN(eps, algorithm="kd_tree")`` computes: ``NearestNeighbors`` builds
+    ``KDTree(X, leaf_size=30, metric="euclidean")`` and calls ``query_radius(X, eps)``, as here.
+    Labels are numbered by seed (lowest unlabelled index first), as DBSCAN numbers them.
+    """
+    from sklearn.neighbors import KDTree  # imported here: sklearn is slow to import
+
+    x = np.ascontiguousarray(centres, dtype=np.float64)
+    neighbourhoods = KDTree(x, leaf_size=30, metric="euclidean").query_radius(x, eps)
+    labels = np.full(len(x), -1, dtype=np.int64)
+    label = 0
+    for seed in range(len(x)):
+        if labels[seed] != -1:
+            continue
+        labels[seed] = label
+        stack = [seed]
+        while stack:
+            for v in neighbourhoods[stack.pop()].tolist():
+                if labels[v] == -1:
+                    labels[v] = label
+                    stack.append(v)
+        label += 1
     return labels
 
 
