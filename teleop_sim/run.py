@@ -283,6 +283,8 @@ def run_job(config: RunConfig, progress: bool = True) -> dict:
     record["elapsed_s"] = time.perf_counter() - t_start
     record["report"] = str(readme)
     (results / "run.json").write_text(json.dumps(record, indent=1, sort_keys=True))
+    from teleop_sim.report.builder import update_job_line
+    update_job_line(readme, record)  # the total, report stage included
     say(f"[run] report: {readme} ({stages['report']:.1f} s); total {record['elapsed_s']:.0f} s")
     return record
 

@@ -36,7 +36,8 @@ def test_quick_run_writes_logs_results_and_report(quick):
     text = Path(record["report"]).read_text()
     for title in ("Table 1", "Table 2", "Table 3", "Table 5", "Link comparison", "Stress test", "Provenance"):
         assert f"## {title}" in text
-    assert "verizon-lte-up" in text and "raw RGB-D 30 Hz" in text and "took" in text
+    assert "verizon-lte-up" in text and "raw RGB-D 30 Hz" in text
+    assert f"took {record['elapsed_s']:.0f} s**, wall time" in text and "report " in text
     for m in record["skipped_methods"]:
         assert f"- {m}: no checkpoint" in text
 

@@ -78,9 +78,7 @@ def build_report(results_dir: str | os.PathLike, name: str, reports_root: str | 
         + (f"; Tables 1-5 and the pictures use the sessions over the default link `{link}`, the link "
            "table every link.\n" if link else ".\n"))
     if run:
-        parts.append(f"**The job (`teleop-sim run{' --quick' if run.get('quick') else ''}`) took "
-                     f"{run.get('elapsed_s', float('nan')):.0f} s** wall time on this machine "
-                     + "(" + ", ".join(f"{k} {v:.0f} s" for k, v in run.get("stages_s", {}).items()) + ").\n")
+        parts.append(job_line(run))
     parts.append(f"Machine (evaluation): **{machine.get('cpu')}**, {machine.get('cores')} logical cores, "
                  f"torch {machine.get('torch')} (playback timed on {summary_threads(units)} thread(s)), "
                  f"Python {machine.get('python')}, {machine.get('os')}.\n")
@@ -166,6 +164,28 @@ def build_report(results_dir: str | os.PathLike, name: str, reports_root: str | 
     readme = out / "README.md"
     _write(readme, "\n".join(parts))
     return readme
+
+
+JOB_LINE_PREFIX = "**The job (`teleop-sim run"
+
+
+def job_line(run: dict) -> str:
+    """The report's line on the job's wall time, from ``run.json``."""
+    stages = run.get("stages_s", {})
+    order = ["world", "record", "evaluate", "evaluate_links", "noise_sweep", "report"]
+    names = [k for k in order if k in stages] + [k for k in stages if k not in order]
+    scope = "" if "report" in stages else " up to this report"
+    return (f"{JOB_LINE_PREFIX}{' --quick' if run.get('quick') else ''}`) took "
+            f"{run.get('elapsed_s', float('nan')):.0f} s**{scope}, wall time on this machine ("
+            + ", ".join(f"{k} {stages[k]:.0f} s" for k in names) + ").\n")
+
+
+def update_job_line(readme: str | os.PathLike, run: dict) -> None:
+    """Rewrite the job line of a written report with the final ``run.json`` (total time known)."""
+    readme = Path(readme)
+    lines = readme.read_text().split("\n")
+    lines = [job_line(run).rstrip("\n") if ln.startswith(JOB_LINE_PREFIX) else ln for ln in lines]
+    _write(readme, "\n".join(lines))
 
 
 def summary_threads(units: list[dict]) -> str:
