@@ -165,3 +165,17 @@ def test_planner_clusters_equal_dbscan():
             first = {}
             expected = [first.setdefault(int(v), len(first)) for v in raw]
             assert _cluster_objects(c, SequenceConfig(eps=eps)).tolist() == expected
+
+
+def test_batched_footprint_gaps_are_bit_identical():
+    from teleop_sim.world.layouts.geometry import footprint_gap
+    from teleop_sim.world.relations import _footprint_gaps
+
+    rng = np.random.default_rng(1)
+    quads = np.stack([Box(rng.uniform(-5, 5, 3) * 10.0 ** rng.integers(0, 3), rng.uniform(0.05, 3, 3),
+                          rng.choice([0.0, math.pi / 2, rng.uniform(-4, 4)])).footprint() for _ in range(3000)])
+    for other in (quads[rng.permutation(len(quads))],  # mostly apart
+                  quads + rng.choice([0.0, 0.5, 1e-9], (len(quads), 1, 2)) * rng.normal(size=(len(quads), 1, 2)),
+                  quads):  # overlapping, touching, identical
+        ref = np.array([footprint_gap(p, q) for p, q in zip(quads, other)])
+        assert np.array_equal(_footprint_gaps(quads, other).view(np.int64), ref.view(np.int64))

@@ -215,6 +215,41 @@ def candidate_pairs(objects: list[SceneObject], config: RelationConfig) -> tuple
     return pairs, gaps
 
 
+def _axes_batch(p: np.ndarray) -> np.ndarray:
+    """:func:`teleop_sim.world.layouts.geometry._axes` of (N, 4, 2) rectangles -> (N, 2, 2)."""
+    e = np.stack([p[:, 1] - p[:, 0], p[:, 2] - p[:, 1]], axis=1)
+    n = np.stack([-e[:, :, 1], e[:, :, 0]], axis=2)
+    return n / np.maximum(np.linalg.norm(n, axis=2, keepdims=True), 1e-12)
+
+
+def _point_segment_dist_batch(pts: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """:func:`teleop_sim.world.layouts.geometry._point_segment_dist` per batch item: (N, 4, 4)."""
+    ab = b - a
+    ap = pts[:, :, None, :] - a[:, None, :, :]
+    t = np.clip(np.sum(ap * ab[:, None], axis=3) / np.maximum(np.sum(ab * ab, axis=2), 1e-12)[:, None], 0.0, 1.0)
+    closest = a[:, None] + t[..., None] * ab[:, None]
+    return np.linalg.norm(pts[:, :, None, :] - closest, axis=3)
+
+
+def _footprint_gaps(p: np.ndarray, q: np.ndarray) -> np.ndarray:
+    """``footprint_gap(p[k], q[k])`` for every k of (N, 4, 2) rectangle pairs, in one pass.
+
+    The same floating-point operations in the same order as
+    :func:`teleop_sim.world.layouts.geometry.footprint_gap` (elementwise ops, two-term sums,
+    min/max), and the projections by a stacked ``matmul``, which calls the same BLAS product per
+    pair as the single-pair code: the values are bit-identical (tests/test_robot.py compares).
+    """
+    axes = np.concatenate([_axes_batch(p), _axes_batch(q)], axis=1)  # (N, 4, 2)
+    at = axes.transpose(0, 2, 1)
+    pp, qq = p @ at, q @ at
+    overlap = np.minimum(pp.max(1), qq.max(1)) - np.maximum(pp.min(1), qq.min(1))
+    pen = overlap.min(1)
+    pe, qe = np.roll(p, -1, axis=1), np.roll(q, -1, axis=1)
+    dist = np.minimum(_point_segment_dist_batch(p, q, qe).min(axis=(1, 2)),
+                      _point_segment_dist_batch(q, p, pe).min(axis=(1, 2)))
+    return np.where(pen > 0, -pen, dist)
+
+
 #: Slack (metres) of the far-pair test of :func:`_near_pairs`; float error is ~1e-13 m.
 _FAR_SLACK = 1e-6
 
@@ -226,8 +261,9 @@ def _near_pairs(objects: list[SceneObject], config: RelationConfig,
     A pair whose centre distance minus both footprint half-diagonals exceeds
     ``neighbourhood_radius`` (plus :data:`_FAR_SLACK`) has a footprint gap above the radius, so it
     is neither a neighbour nor an overlap, and :func:`candidate_pairs` never selects it; its gap
-    is not computed. Every other gap is :func:`footprint_gap` of the same arguments, so the pairs
-    and their gaps are exactly those of :func:`candidate_pairs`. Returns the pairs and the gaps
+    is not computed. Every other gap is :func:`footprint_gap` of the same arguments (computed for
+    all pairs at once by :func:`_footprint_gaps`), so the pairs and their gaps are exactly those
+    of :func:`candidate_pairs`. Returns the pairs and the gaps
     by ``(i, j)`` with ``i < j``.
     """
     n = len(objects)
@@ -238,14 +274,17 @@ def _near_pairs(objects: list[SceneObject], config: RelationConfig,
     far = lower > config.neighbourhood_radius + _FAR_SLACK
     if not np.isfinite(lower).all():  # non-finite boxes: every gap, exactly as candidate_pairs does
         far[:] = False
+    iu, ju = np.triu_indices(n, 1)
+    keep = ~far[iu, ju]
+    iu, ju = iu[keep].tolist(), ju[keep].tolist()  # row-major: ascending (i, j)
+    quads = np.stack(fps) if n else np.zeros((0, 4, 2))
+    values = _footprint_gaps(quads[iu], quads[ju]).tolist() if iu else []
     gaps: dict[tuple[int, int], float] = {}
     row: list[list[tuple[float, int, int]]] = [[] for _ in range(n)]
-    for i in range(n):
-        for j in np.flatnonzero(~far[i, i + 1:]).tolist():
-            j += i + 1
-            g = gaps[i, j] = footprint_gap(fps[i], fps[j])
-            row[i].append((g, objects[j].id, j))
-            row[j].append((g, objects[i].id, i))
+    for i, j, g in zip(iu, ju, values):
+        gaps[i, j] = g
+        row[i].append((g, objects[j].id, j))
+        row[j].append((g, objects[i].id, i))
     pairs: set[tuple[int, int]] = set()
     radius, overlap = config.neighbourhood_radius, -config.overlap_min
     for i in range(n):
