@@ -256,8 +256,8 @@ def run_job(config: RunConfig, progress: bool = True) -> dict:
     other_methods = [m for m in config.other_link_methods if m in methods]
     if other_logs and other_methods:
         failed.update(run_sweep(SweepConfig(other_logs, other_methods, **common)).failed)
-    if stress_logs:
-        failed.update(run_sweep(SweepConfig(stress_logs, methods, **common)).failed)
+    if stress_logs:  # timed like Table 1: the queueing depends on the compute times
+        failed.update(run_sweep(SweepConfig(stress_logs, methods, **timed)).failed)
     stages["evaluate_links"] = time.perf_counter() - t
     say(f"[run] other links: {len(other_logs)} sessions x {len(other_methods)} methods, stress "
         f"{len(stress_logs)} sessions x {len(methods)} methods ({stages['evaluate_links']:.1f} s)")

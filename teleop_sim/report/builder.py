@@ -129,7 +129,9 @@ def build_report(results_dir: str | os.PathLike, name: str, reports_root: str | 
         parts.append(_section("Stress test: fixed send rate", tables.markdown(st, 2),
                               "The robot sends one update every 1/rate s regardless of walking (stress mode), "
                               "updates are handed over at arrival (realtime pacing): a method slower than the "
-                              "send rate falls behind, and its queueing delay and latency grow."))
+                              "send rate falls behind, and its queueing delay and latency grow. The output rate is measured "
+                              "between the first and the last placed scene of a session; it exceeds the send rate "
+                              "when the link delivers updates in bursts."))
     if len(updates):
         figures.latency_figure(updates, out / "latency_cdf.png")
         parts.append("![latency](latency_cdf.png)\n\n")
@@ -149,7 +151,7 @@ def build_report(results_dir: str | os.PathLike, name: str, reports_root: str | 
                           "Ground truth beside each method's final scene; grey outlines are the ground truth, "
                           "dashed red outlines are missing objects, arrows point to each object's front."))
 
-    parts.append(_section("The paper's figures beside ours", tables.markdown(tables.paper_table(sessions, objects), 3),
+    parts.append(_section("The paper's figures beside ours", tables.markdown(tables.paper_table(sessions, objects), 3, col_digits={"s/update": 4}),
                           f"**Other data and other hardware**: the paper's rows were measured on {PAPER_HARDWARE}; "
                           f"ours on {machine.get('cpu')} (CPU) with synthetic procedural rooms. They are not a "
                           f"like-for-like comparison. {PAPER_NOTES}"))
