@@ -152,3 +152,22 @@ def test_passthrough_without_descriptor_uses_best_fit():
     o = SceneObject(1, "chair", Box([0, 0, 0.4], [0.5, 0.5, 0.8], 0.0), None, None)
     out = PassthroughGenerator(db).apply(IncrementalUpdate("s", 0, [o], []))
     assert out[0].asset_id.startswith("chair-")
+
+
+def test_committed_checkpoints_load_and_run():
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1] / "checkpoints"
+    paths = sorted(root.glob("*.pt"))
+    if not paths:
+        pytest.skip("no committed checkpoints")
+    _, ups = _updates(n=6)
+    for path in paths:
+        method, category = path.stem.rsplit("-", 1)
+        gen = make_method(method, checkpoint_dir=root, category=category)
+        for u in ups:  # 4-d features here, the checkpoints use the asset library's: drop them
+            u = IncrementalUpdate(u.scene_id, u.step, [SceneObject(o.id, o.cls, o.box, None, None)
+                                                       for o in u.new_objects], u.new_relations)
+            out = gen.apply(u)
+            assert all(np.isfinite(p.transform).all() for p in out)
+        assert len(gen.scene()) == 6
