@@ -10,7 +10,10 @@ is its centre), yaw in radians about +z, times in integer nanoseconds, sizes of 
 Floats are rounded on encoding to :data:`FLOAT_DECIMALS` decimals (0.1 mm for metres, 1e-4 rad,
 1e-4 feature units), far below any perception noise, which keeps the messages (and so the bytes on
 the link) compact. Encoding uses ``orjson`` (shortest round-trip float text, deterministic bytes,
-about 5x faster than the standard library on float arrays); decoding accepts any JSON.
+about 5x faster than the standard library on float arrays); decoding accepts any JSON. The
+recorder's encoders (:func:`encode_updates`, :func:`encode_scene`) format all floats of a batch in
+one orjson call and assemble each message's text from the pieces: the bytes are exactly orjson's
+for the message dicts (:func:`_update_dict`, :func:`_scene_dict`), which the tests check.
 Non-finite numbers are refused on encoding (JSON has none).
 """
 
