@@ -209,3 +209,20 @@ def test_norm_stats_round_trip():
     np.testing.assert_allclose(back.centre_std, st.centre_std)
     assert back.feature_dim == 4
     assert math.isfinite(float(st.log_size_mean.sum()))
+
+
+def test_yaw_bins_wrap_and_round_trip():
+    from inc3d.nn import BoxDecoder
+    from inc3d.nn.features import wrap_tensor
+
+    dec = BoxDecoder(8, 4, yaw_bins=24)
+    yaw = torch.tensor([0.0, math.pi / 2, -math.pi / 2, -math.pi + 1e-4, math.pi - 1e-4, 0.1])
+    bins = dec.bin_of(yaw)
+    assert bins.tolist()[:5] == [0, 6, 18, 12, 12]
+    # a residual that points at the true yaw recovers it through its bin, modulo 2 pi
+    width = 2 * math.pi / 24
+    off = wrap_tensor(yaw - dec.bin_centres[bins])
+    res = torch.zeros(6, 24)
+    res[torch.arange(6), bins] = torch.atanh(off / (0.5 * width))
+    back = dec.yaw_from_bins(torch.zeros(6, 24), res, bins)
+    torch.testing.assert_close(wrap_tensor(back - yaw), torch.zeros(6), atol=1e-5, rtol=0)
