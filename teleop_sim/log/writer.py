@@ -15,13 +15,17 @@ import os
 import struct
 from pathlib import Path
 
-from mcap._chunk_builder import ChunkBuilder
 from mcap.records import MessageIndex
 from mcap.writer import CompressionType, Writer
 
 from teleop_sim.log import topics
 from teleop_sim.log.errors import LogUsageError
 from teleop_sim.log.schemas import schema_bytes
+
+try:  # a private module of mcap: without it the stock (slower, same-bytes) path is used
+    from mcap._chunk_builder import ChunkBuilder
+except ImportError:  # pragma: no cover
+    ChunkBuilder = None
 
 #: Chunk compressions by name.
 COMPRESSIONS: dict[str, CompressionType] = {"zstd": CompressionType.ZSTD, "none": CompressionType.NONE}
@@ -61,7 +65,7 @@ class _FastWriter(Writer):
         super().__init__(*args, **kwargs)
         cb = getattr(self, "_Writer__chunk_builder", None)
         buf = getattr(getattr(cb, "record_writer", None), "_buffer", None)
-        self._fast = (type(cb) is ChunkBuilder and hasattr(buf, "tell") and hasattr(buf, "write")
+        self._fast = (ChunkBuilder is not None and type(cb) is ChunkBuilder and hasattr(buf, "tell") and hasattr(buf, "write")
                       and isinstance(getattr(self, "_Writer__chunk_size", None), int)
                       and hasattr(self, "_Writer__statistics") and hasattr(self, "_Writer__finalize_chunk"))
 
