@@ -401,3 +401,27 @@ def test_units_of_another_results_version_are_recomputed(tmp_path, assets_dir):
     res = run_sweep(cfg)
     assert res.computed == ["v__passthrough__none__realtime"]
     assert json.loads(meta.read_text())["version"] == d["version"]
+
+
+def test_recorded_zero_noise_ideal_link_session_passthrough_is_exact(tmp_path):
+    """End to end on the real recorder: perfect perception, ideal link -> zero layout error, F-score 1."""
+    from teleop_sim.link import LinkConfig
+    from teleop_sim.record import SessionConfig, record_session
+    from teleop_sim.robot import PerceptionNoise
+    from teleop_sim.world.asset_library import build_asset_database
+    from teleop_sim.world.rooms import generate_room
+    db = build_asset_database(seed=0, per_class=2, classes=["double_bed", "nightstand", "wardrobe", "ceiling_lamp",
+                                                            "lamp", "chair", "desk", "cabinet", "tv_stand"])
+    scene = generate_room("bedroom", 3, db)
+    log = tmp_path / "room.mcap"
+    record_session(scene, log, SessionConfig(link=LinkConfig(model="ideal"), noise=PerceptionNoise.none(),
+                                             streams=()), seed=1, assets=db)
+    adir = str(db.save(tmp_path / "assets"))
+    res = run_sweep(SweepConfig([str(log)], ["passthrough"], tmp_path / "res", workers=0, assets_dir=adir,
+                                eval=EvalConfig(n_points=200)))
+    assert not res.failed
+    s = read_results(tmp_path / "res")["sessions"].iloc[0]
+    assert s["link"] == "ideal" and s["n_objects_gt"] == len(scene.objects) and s["n_missing"] == 0
+    assert s["e_pos_cm"] == pytest.approx(0, abs=0.01) and s["e_ang_deg"] == pytest.approx(0, abs=0.01)
+    assert s["e_size_cm"] == pytest.approx(0, abs=0.01)  # the log stores 4 decimals
+    assert s["fscore"] == 1.0 and s["retrieval_acc"] == 1.0 and s["latency_ms_p50"] < 5
