@@ -85,7 +85,11 @@ def build_report(results_dir: str | os.PathLike, name: str, reports_root: str | 
     parts.append(_conventions(units))
 
     t1 = tables.runtime_table(sessions)
-    parts.append(_section("Table 1: runtime per update", tables.markdown(t1, 4, col_digits={"Hz": 1}),
+    t1_body = tables.markdown(t1, 4, col_digits={"Hz": 1})
+    if len(updates) and "n_scene" in updates:
+        figures.compute_vs_scene_figure(updates, out / "compute_vs_scene.png")
+        t1_body += "\n\n![compute time against scene size](compute_vs_scene.png)"
+    parts.append(_section("Table 1: runtime per update", t1_body,
                           "Compute time from an update handed to the generator to its placed meshes out "
                           "(network, retrieval and mesh placement), mean over updates; Hz = 1 / mean. "
                           "`output rate` is the rate at which placed scenes came out when updates were handed "

@@ -115,3 +115,25 @@ def latency_figure(updates: pd.DataFrame, path: str | Path) -> Path:
     fig.savefig(path, dpi=110)
     plt.close(fig)
     return path
+
+
+def compute_vs_scene_figure(updates: pd.DataFrame, path: str | Path) -> Path:
+    """Median compute time per update against the number of objects placed so far, per method.
+
+    Full regeneration (Baseline 1) grows with the scene; the incremental methods should not.
+    """
+    u = updates[(updates["noise"] == "none") & (updates["n_new"] > 0)]
+    fig, ax = plt.subplots(figsize=(5.5, 3.4))
+    for m, g in u.groupby("method"):
+        med = g.groupby("n_scene")["compute_ns"].median() / 1e6
+        ax.plot(med.index, med.to_numpy(), marker=".", label=label(m))
+    ax.set_xlabel("objects in the scene after the update")
+    ax.set_ylabel("compute per update, median (ms)")
+    ax.set_yscale("log")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    path = Path(path)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
