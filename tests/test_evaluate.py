@@ -108,6 +108,13 @@ class Shifted(Passthrough):
         return out
 
 
+class Crashing(Passthrough):
+    def apply(self, update):
+        if update.step == 1:
+            raise RuntimeError("bad tensor shape")
+        return super().apply(update)
+
+
 CALLS = []
 
 
@@ -115,7 +122,7 @@ def factory(name, *, assets, checkpoint_dir, category):
     CALLS.append(name)
     if name == "boom":
         raise KeyboardInterrupt("simulated interruption")
-    return {"passthrough": Passthrough, "shifted": Shifted}[name](assets)
+    return {"passthrough": Passthrough, "shifted": Shifted, "crashing": Crashing}[name](assets)
 
 
 def test_passthrough_zero_noise_ideal_link_is_exact():
@@ -425,3 +432,12 @@ def test_recorded_zero_noise_ideal_link_session_passthrough_is_exact(tmp_path):
     assert s["e_pos_cm"] == pytest.approx(0, abs=0.01) and s["e_ang_deg"] == pytest.approx(0, abs=0.01)
     assert s["e_size_cm"] == pytest.approx(0, abs=0.01)  # the log stores 4 decimals
     assert s["fscore"] == 1.0 and s["retrieval_acc"] == 1.0 and s["latency_ms_p50"] < 5
+
+
+def test_a_failing_method_fails_its_units_only(tmp_path, assets_dir):
+    res = run_sweep(SweepConfig([_session(sid="c")], ["crashing", "passthrough"], tmp_path, workers=0,
+                                eval=EvalConfig(n_points=20), method_factory=factory, assets_dir=assets_dir))
+    assert res.computed == ["c__passthrough__none__realtime"]
+    assert "method 'crashing' failed on c: RuntimeError: bad tensor shape" in res.failed["c__crashing__none__realtime"]
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert list(summary["failed"]) == ["c__crashing__none__realtime"]

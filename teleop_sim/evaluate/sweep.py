@@ -266,7 +266,13 @@ def run_unit(spec: UnitSpec) -> dict:
         ev = spec.eval
         if spec.foxglove and not ev.keep_trace:
             ev = EvalConfig(**{**asdict(ev), "keep_trace": True})
-        result: UnitResult = evaluate_session(session, generator, spec.method, assets, spec.noise, ev)
+        try:
+            result: UnitResult = evaluate_session(session, generator, spec.method, assets, spec.noise, ev)
+        except (EvaluationError, KeyboardInterrupt):
+            raise
+        except Exception as e:  # noqa: BLE001 - a method failing on one log fails that unit, not the sweep
+            raise EvaluationError(f"method {spec.method!r} failed on {spec.session_id}: "
+                                  f"{type(e).__name__}: {e}") from e
     except EvaluationError as e:
         return {"key": spec.key, "status": "failed", "error": str(e), "warnings": []}
     tmp = final.parent / f".tmp-{spec.key}-{uuid.uuid4().hex[:8]}"
