@@ -30,12 +30,14 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from inc3d.datasets.fake import fake_scene, fake_scenes
-from inc3d.datasets.sequences import build_sequence
-from inc3d.methods import FullRegenerationGenerator, IncrementalGenerator, make_method, method_spec
-from inc3d.methods.base import checkpoint_path
-from inc3d.nn import ModelConfig, NormStats, SceneGraphNet
-from inc3d.vocab import DEFAULT_VOCABULARY
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # this checkout's inc3d, not an installed one
+
+from inc3d.datasets.fake import fake_scene, fake_scenes  # noqa: E402
+from inc3d.datasets.sequences import build_sequence  # noqa: E402
+from inc3d.methods import FullRegenerationGenerator, IncrementalGenerator, make_method, method_spec  # noqa: E402
+from inc3d.methods.base import checkpoint_path  # noqa: E402
+from inc3d.nn import ModelConfig, NormStats, SceneGraphNet  # noqa: E402
+from inc3d.vocab import DEFAULT_VOCABULARY  # noqa: E402
 
 TIMED = ("incremental3d", "baseline1", "baseline2")
 

@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # Reproduce every committed checkpoint (docs/model.md). Two workers, one torch thread each.
 # Usage: bash checkpoints/train_all.sh [DATA_DIR] [OUT_DIR]   (defaults data/world_big, checkpoints)
+# Run from the repository root (it calls `python -m inc3d.cli`, so it needs no installed entry point).
 set -euo pipefail
 DATA=${1:-data/world_big}
 OUT=${2:-checkpoints}
@@ -11,8 +12,8 @@ if [ ! -f "$DATA/relationships_diningroom_train.json" ]; then
 fi
 epochs() { case "$1" in bedroom) echo 20;; diningroom) echo 16;; livingroom) echo 12;; *) echo 12;; esac; }
 run() {  # method category
-  inc3d train --data "$DATA" --category "$2" --method "$1" --epochs "$(epochs "$2")" --seed 0 \
-    --lr 3e-3 --batch-size 8 --max-val-rooms 100 --out "$OUT" --no-progress
+  python -m inc3d.cli train --data "$DATA" --category "$2" --method "$1" --epochs "$(epochs "$2")" --seed 0 \
+    --lr 3e-3 --batch-size 8 --max-val-rooms 100 --retrieval 0.2 --retrieval-tau 0.1 --out "$OUT" --no-progress
 }
 worker() { for job in "$@"; do run "${job%%:*}" "${job##*:}"; done; }
 worker incremental3d:livingroom baseline2:livingroom incremental3d:bedroom baseline2:bedroom \

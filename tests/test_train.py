@@ -14,7 +14,7 @@ from inc3d.nn import ModelConfig, NormStats, SceneGraphNet
 from inc3d.train.augment import InputNoiseConfig, perturb_object, perturb_sequence
 from inc3d.train.checkpoint import CheckpointError, load_checkpoint, save_checkpoint
 from inc3d.train.curriculum import CurriculumConfig, merge_steps, plan_epoch, step_cap
-from inc3d.train.losses import layout_loss, shape_loss, total_loss
+from inc3d.train.losses import LossWeights, layout_loss, shape_loss, total_loss
 from inc3d.train.trainer import TrainConfig, Trainer, run_batch, to_steps, train_from_config
 from inc3d.vocab import DEFAULT_VOCABULARY as VOCAB, Vocabulary
 
@@ -83,7 +83,7 @@ def test_training_clearly_reduces_the_loss(tiny):
     scenes, seqs = tiny
     cfg = TrainConfig(method="incremental3d", epochs=50, batch_size=2, lr=3e-3, progress=False,
                       model=ModelConfig(hidden_dim=16, class_dim=8, num_layers=1, residual=False),
-                      noise=InputNoiseConfig(0, 0, 0, 0))
+                      noise=InputNoiseConfig(0, 0, 0, 0), loss=LossWeights(retrieval=0.0))
     two_step = {k: merge_steps(v, 2) for k, v in seqs.items()}  # fewer forward passes per Adam step
     tr = Trainer(cfg, scenes[:8], scenes[:2], D, sequences=two_step)
     first = tr.validate()["val_loss"]
@@ -96,7 +96,7 @@ def test_training_clearly_reduces_the_loss(tiny):
 def test_every_trainable_method_runs_one_epoch(tiny):
     scenes, seqs = tiny
     for method in ("incremental3d_nocurriculum", "baseline1", "baseline2"):
-        cfg = TrainConfig(method=method, epochs=1, batch_size=4, progress=False)
+        cfg = TrainConfig(method=method, epochs=1, batch_size=4, progress=False, loss=LossWeights(retrieval=0.0))
         net, hist = Trainer(cfg, scenes[:6], scenes[6:], D, sequences=seqs).fit()
         assert math.isfinite(hist[0]["val_loss"]) and net.config.context in ("cls", "mean", "none")
     with pytest.raises(ValueError, match="method 'passthrough' has nothing to train"):
@@ -122,8 +122,8 @@ def test_checkpoint_round_trip_and_errors(tmp_path, tiny):
     seq = [to_steps(perturb_sequence(seqs[s.scene_id], InputNoiseConfig(), 0), seqs[s.scene_id], VOCAB, D)
            for s in scenes[:2]]
     with torch.no_grad():
-        a, _, _ = run_batch(net.eval(), seq, TrainConfig().loss)
-        b, _, _ = run_batch(back, seq, TrainConfig().loss)
+        a, _, _ = run_batch(net.eval(), seq, LossWeights(retrieval=0.0))
+        b, _, _ = run_batch(back, seq, LossWeights(retrieval=0.0))
     assert float(a) == pytest.approx(float(b), rel=1e-6)
     with pytest.raises(ValueError, match="checkpoint m.pt was trained with a different class vocabulary"):
         load_checkpoint(path, vocab=Vocabulary(classes=VOCAB.classes[:-1]))
@@ -157,3 +157,65 @@ def test_train_command_end_to_end(tmp_path):
     assert meta["category"] == "bedroom" and meta["train_config"]["train_rooms"] == 6
     assert (tmp_path / "ck" / "incremental3d-bedroom.log.csv").read_text().startswith("epoch,train_loss")
     assert len(json.loads((tmp_path / "ck" / "incremental3d-bedroom.log.json").read_text())["history"]) == 2
+
+
+def _chair_db():
+    feats = {"chair-0": [0.0, 0.0, 0.0, 0.0], "chair-1": [1.0, 0.0, 0.0, 0.0], "chair-2": [0.0, 1.0, 0.0, 0.0],
+             "sofa-0": [0.0, 0.0, 1.0, 1.0]}
+    recs = [AssetRecord(a, a.split("-")[0], 0, 0, [1, 1, 1], f) for a, f in feats.items()]
+    return AssetDatabase(recs, {r.asset_id: trimesh.creation.box() for r in recs})
+
+
+def test_retrieval_loss_lowest_at_the_true_asset():
+    from inc3d.train.retrieval import AssetTable, retrieval_loss
+
+    db = _chair_db()
+    table = AssetTable(db, VOCAB)
+    chair, sofa = VOCAB.class_index("chair"), VOCAB.class_index("sofa")
+    t = table.targets([chair, chair, sofa, chair], ["chair-1", None, "sofa-0", "bed-9"])
+    assert t.tolist() == [1, -1, 0, -1]
+    cls = torch.tensor([chair])
+    target = torch.tensor([1])
+    true = torch.tensor([[1.0, 0.0, 0.0, 0.0]])
+    at_true = float(retrieval_loss(true, cls, target, table, 0.1))
+    # any other prediction costs more: another asset, the class mean, or halfway to a wrong asset
+    for other in ([0.0, 0.0, 0.0, 0.0], [1 / 3, 1 / 3, 0.0, 0.0], [0.5, 0.5, 0.0, 0.0], [0.6, 0.0, 0.0, 0.0]):
+        assert float(retrieval_loss(torch.tensor([other]), cls, target, table, 0.1)) > at_true + 1e-3
+    # the sofa has one asset: its cross-entropy is 0 wherever the prediction is (padding is masked)
+    assert float(retrieval_loss(torch.tensor([[5.0, 5, 5, 5]]), torch.tensor([sofa]), torch.tensor([0]), table,
+                                0.1)) == pytest.approx(0.0, abs=1e-6)
+    # rows without a known asset are ignored; none known -> 0 with a gradient path
+    both = retrieval_loss(torch.cat([true, torch.zeros(1, 4)]), torch.tensor([chair, chair]),
+                          torch.tensor([1, -1]), table, 0.1)
+    assert float(both) == pytest.approx(at_true)
+    assert float(retrieval_loss(true, cls, torch.tensor([-1]), table, 0.1)) == 0.0
+    with pytest.raises(ValueError, match="tau must be > 0, got 0"):
+        retrieval_loss(true, cls, target, table, 0.0)
+    with pytest.raises(ValueError, match=r"expected pred \(n, 4\)"):
+        retrieval_loss(true[:, :3], cls, target, table, 0.1)
+
+
+def test_trainer_with_retrieval_loss():
+    scenes = fake_scenes(10, 3, (4, 8), feature_dim=D)
+    recs = {}
+    for s in scenes:
+        for o in s.objects:
+            aid = f"{o.cls}-{o.id % 3}"
+            if aid not in recs:
+                recs[aid] = AssetRecord(aid, o.cls, 0, 0, o.box.size, o.shape_feature)
+            o.asset_id = aid
+    seqs = {s.scene_id: build_sequence(s) for s in scenes}
+    db = AssetDatabase(list(recs.values()), {a: trimesh.creation.box() for a in recs})
+    assert LossWeights().retrieval > 0  # on by default (docs/model.md)
+    cfg = TrainConfig(epochs=1, batch_size=4, progress=False, model=ModelConfig(hidden_dim=16),
+                      loss=LossWeights(retrieval=1.0))
+    with pytest.raises(ValueError, match="needs the asset database"):
+        Trainer(cfg, scenes[:6], scenes[6:], D, sequences=seqs)
+    with pytest.raises(ValueError, match="retrieval_tau must be > 0, got -1"):
+        LossWeights(retrieval=1.0, retrieval_tau=-1)
+    tr = Trainer(cfg, scenes[:6], scenes[6:], D, sequences=seqs, assets=db)
+    _, hist = tr.fit()
+    assert hist[0]["val_retrieval"] > 0 and math.isfinite(hist[0]["val_loss"])
+    # the validation loss is the paper's terms plus the retrieval term
+    assert hist[0]["val_loss"] == pytest.approx(5 * hist[0]["val_layout"] + hist[0]["val_shape"]
+                                                + hist[0]["val_retrieval"], rel=1e-4)

@@ -28,6 +28,10 @@ def register(subparsers) -> None:
     p.add_argument("--weight-decay", type=float, default=TrainConfig.weight_decay,
                    help="AdamW decoupled weight decay (0: Adam)")
     p.add_argument("--yaw-ce", type=float, default=LossWeights.yaw_ce, help="weight of the yaw-bin cross-entropy")
+    p.add_argument("--retrieval", type=float, default=LossWeights.retrieval,
+                   help="weight of the retrieval cross-entropy over the class's assets (0: the paper's loss)")
+    p.add_argument("--retrieval-tau", type=float, default=LossWeights.retrieval_tau,
+                   help="its temperature (squared shape-feature units)")
     p.add_argument("--hidden", type=int, default=ModelConfig.hidden_dim, help="hidden width H")
     p.add_argument("--layers", type=int, default=ModelConfig.num_layers, help="triplet GCN layers")
     p.add_argument("--absolute", action="store_true", help="decoders predict absolute boxes, not corrections")
@@ -54,7 +58,7 @@ def run(args: argparse.Namespace) -> int:
         data=args.data, category=args.category, method=args.method, epochs=args.epochs, seed=args.seed,
         out=args.out, lr=args.lr, batch_size=args.batch_size, weight_decay=args.weight_decay,
         model=ModelConfig(hidden_dim=args.hidden, num_layers=args.layers, residual=not args.absolute),
-        loss=LossWeights(yaw_ce=args.yaw_ce), noise=noise, curriculum=CurriculumConfig(ramp_fraction=args.ramp), max_train_rooms=args.max_rooms, max_val_rooms=args.max_val_rooms,
+        loss=LossWeights(yaw_ce=args.yaw_ce, retrieval=args.retrieval, retrieval_tau=args.retrieval_tau), noise=noise, curriculum=CurriculumConfig(ramp_fraction=args.ramp), max_train_rooms=args.max_rooms, max_val_rooms=args.max_val_rooms,
         max_minutes=args.max_minutes, num_threads=args.threads, progress=not args.no_progress,
     )
     path = train_from_config(cfg)

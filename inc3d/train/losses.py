@@ -7,7 +7,11 @@
 - L_shape = L1(shape feature) (mean over nodes and dimensions; ground-truth rows that are NaN,
   i.e. objects without a feature, are ignored).
 
-Defaults lambda_layout = 5, lambda_shape = 1, as in the paper.
+Defaults lambda_layout = 5, lambda_shape = 1, as in the paper (L1 terms).
+
+Added by default (``retrieval = 0.2``; 0 gives the paper's loss): ``+ retrieval * L_retr``, the
+cross-entropy of the ground-truth asset among the assets of the object's class with logits
+``-||f_pred - f_asset||^2 / tau`` (:mod:`inc3d.train.retrieval`). It is computed by the trainer, which has the asset database.
 """
 
 from __future__ import annotations
@@ -26,11 +30,15 @@ class LossWeights:
     layout: float = 5.0  # lambda_1
     shape: float = 1.0  # lambda_2
     yaw_ce: float = 0.1  # weight of the yaw-bin cross-entropy inside L_layout (yaw bins only)
+    retrieval: float = 0.2  # weight of the retrieval cross-entropy (0: the paper's loss); docs/model.md
+    retrieval_tau: float = 0.1  # its temperature, squared shape-feature units
 
     def __post_init__(self):
-        if self.layout < 0 or self.shape < 0 or self.yaw_ce < 0:
+        if self.layout < 0 or self.shape < 0 or self.yaw_ce < 0 or self.retrieval < 0:
             raise ValueError(f"loss weights must be >= 0, got layout={self.layout}, shape={self.shape}, "
-                             f"yaw_ce={self.yaw_ce}")
+                             f"yaw_ce={self.yaw_ce}, retrieval={self.retrieval}")
+        if not self.retrieval_tau > 0:
+            raise ValueError(f"retrieval_tau must be > 0, got {self.retrieval_tau}")
 
     def to_dict(self) -> dict:
         return asdict(self)

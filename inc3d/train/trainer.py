@@ -39,6 +39,7 @@ from inc3d.nn import GraphPart, ModelConfig, NormStats, SceneGraphNet, build_loc
 from inc3d.train.augment import InputNoiseConfig, perturb_sequence
 from inc3d.train.curriculum import CurriculumConfig, merge_steps, plan_epoch, step_cap
 from inc3d.train.losses import LossWeights, binned_yaw_loss, box_errors, total_loss
+from inc3d.train.retrieval import AssetTable, retrieval_loss
 from inc3d.vocab import DEFAULT_VOCABULARY, Vocabulary
 
 
@@ -91,7 +92,9 @@ class TrainConfig:
 class StepBatch:
     """One step of one scene, as tensors.
 
-    Attributes: ids (n,), relations, classes (n,) long, boxes_in/boxes_gt (n, 7), feats_in/feats_gt (n, D).
+    Attributes: ids (n,), relations, classes (n,) long, boxes_in/boxes_gt (n, 7), feats_in/feats_gt (n, D),
+    assets_gt (n,) long index of the true asset within its class in an :class:`AssetTable`
+    (-1: unknown; all -1 without a table).
     """
 
     ids: list[int]
@@ -101,19 +104,25 @@ class StepBatch:
     feats_in: torch.Tensor
     boxes_gt: torch.Tensor
     feats_gt: torch.Tensor
+    assets_gt: torch.Tensor | None = None
 
 
 def to_steps(noisy: Sequence[IncrementalUpdate], truth: Sequence[IncrementalUpdate], vocab: Vocabulary,
-             feature_dim: int) -> list[StepBatch]:
-    """Pair noisy inputs with ground truth, step by step (objects must be in the same order)."""
+             feature_dim: int, table: AssetTable | None = None) -> list[StepBatch]:
+    """Pair noisy inputs with ground truth, step by step (objects must be in the same order).
+
+    With ``table`` each step carries the ground-truth asset indices (for the retrieval loss).
+    """
     out = []
     for u, g in zip(noisy, truth):
         if [o.id for o in u.new_objects] != [o.id for o in g.new_objects]:
             raise ValueError(f"scene {u.scene_id} step {u.step}: noisy and true objects differ")
         c, b, f = objects_to_arrays(u.new_objects, vocab, feature_dim)
         _, bg, fg = objects_to_arrays(g.new_objects, vocab, feature_dim)
+        a = table.targets(c, [o.asset_id for o in g.new_objects]) if table is not None else \
+            torch.full((len(c),), -1, dtype=torch.long)
         out.append(StepBatch([o.id for o in u.new_objects], list(u.new_relations), torch.from_numpy(c),
-                             torch.from_numpy(b), torch.from_numpy(f), torch.from_numpy(bg), torch.from_numpy(fg)))
+                             torch.from_numpy(b), torch.from_numpy(f), torch.from_numpy(bg), torch.from_numpy(fg), a))
     return out
 
 
@@ -150,18 +159,21 @@ def forward_step(net: SceneGraphNet, steps: Sequence[StepBatch], caches: Sequenc
 
 
 def run_batch(net: SceneGraphNet, seqs: Sequence[Sequence[StepBatch]], weights: LossWeights,
-              collect_errors: bool = False) -> tuple[torch.Tensor, int, dict]:
+              collect_errors: bool = False, table: AssetTable | None = None) -> tuple[torch.Tensor, int, dict]:
     """Run B step sequences in parallel; return (node-weighted mean loss, #nodes, error sums).
 
     Each step encodes the new nodes of every scene that still has a step, in one local graph.
-    Cache entries and CLS states are detached (no gradient into earlier steps).
+    Cache entries and CLS states are detached (no gradient into earlier steps). With
+    ``weights.retrieval > 0`` the retrieval cross-entropy is added (needs ``table``).
     """
+    if weights.retrieval > 0 and table is None:
+        raise ValueError("the retrieval loss (weights.retrieval > 0) needs an AssetTable, got None")
     b = len(seqs)
     caches: list[dict[int, torch.Tensor]] = [dict() for _ in range(b)]
     cls_states = [net.encoder.cls_init for _ in range(b)]
     total = None
     nodes = 0
-    sums = {"pos_cm": 0.0, "size_cm": 0.0, "ang_deg": 0.0, "layout": 0.0, "shape": 0.0}
+    sums = {"pos_cm": 0.0, "size_cm": 0.0, "ang_deg": 0.0, "layout": 0.0, "shape": 0.0, "retrieval": 0.0}
     for k in range(max((len(s) for s in seqs), default=0)):
         active = [i for i in range(b) if k < len(seqs[i]) and seqs[i][k].ids]
         if not active:
@@ -173,6 +185,11 @@ def run_batch(net: SceneGraphNet, seqs: Sequence[Sequence[StepBatch]], weights: 
         yaw_term = binned_yaw_loss(net.box_decoder, aux, gt_boxes[:, 6], weights.yaw_ce) if aux else None
         loss, parts = total_loss(p_boxes, p_feats, gt_boxes, torch.cat([s.feats_gt for s in steps]), weights,
                                  yaw_term)
+        if weights.retrieval > 0:
+            retr = retrieval_loss(p_feats, torch.cat([s.classes for s in steps]),
+                                  torch.cat([s.assets_gt for s in steps]), table, weights.retrieval_tau)
+            loss = loss + weights.retrieval * retr
+            sums["retrieval"] += float(retr.detach()) * gt_boxes.shape[0]
         n = gt_boxes.shape[0]
         total = loss * n if total is None else total + loss * n
         nodes += n
@@ -204,12 +221,14 @@ class Trainer:
         vocab: class/predicate vocabulary.
         sequences: optional ready sequences per scene id (else built with ``build_sequence``).
         log_path: CSV file rewritten after every epoch with the loss log (None: no file).
+        assets: the :class:`inc3d.assets.AssetDatabase` (needed by the retrieval loss,
+            ``config.loss.retrieval > 0``; the scenes' objects carry their ``asset_id``).
     """
 
     def __init__(self, config: TrainConfig, train_scenes: Sequence[Scene], val_scenes: Sequence[Scene],
                  feature_dim: int, vocab: Vocabulary = DEFAULT_VOCABULARY,
                  sequences: dict[str, list[IncrementalUpdate]] | None = None,
-                 log_path: str | os.PathLike | None = None):
+                 log_path: str | os.PathLike | None = None, assets=None):
         from inc3d.methods import method_spec
 
         self.log_path = log_path
@@ -217,6 +236,15 @@ class Trainer:
         if not train_scenes:
             raise ValueError("training needs at least one training room, got none")
         self.config, self.vocab, self.feature_dim = config, vocab, feature_dim
+        self.table: AssetTable | None = None
+        if config.loss.retrieval > 0:
+            if assets is None:
+                raise ValueError(f"loss.retrieval = {config.loss.retrieval} needs the asset database "
+                                 f"(Trainer(..., assets=db)) or loss.retrieval = 0, got assets=None")
+            if assets.feature_dim != feature_dim:
+                raise ValueError(f"asset database features have length {assets.feature_dim}, "
+                                 f"but feature_dim is {feature_dim}")
+            self.table = AssetTable(assets, vocab)
         self.spec = method_spec(config.method)
         self.model_config = ModelConfig(**{**config.model.to_dict(), "context": self.spec.context})
         self.curriculum = CurriculumConfig(**{**config.curriculum.to_dict(), "enabled": self.spec.curriculum})
@@ -254,7 +282,7 @@ class Trainer:
                     truth, noisy = _full_graph_sample(truth, k), _full_graph_sample(noisy, k)
                 else:
                     truth, noisy = merge_steps(truth, n_steps), merge_steps(noisy, n_steps)
-                seqs.append(to_steps(noisy, truth, self.vocab, self.feature_dim))
+                seqs.append(to_steps(noisy, truth, self.vocab, self.feature_dim, self.table))
             batches.append(seqs)
         return batches
 
@@ -266,7 +294,7 @@ class Trainer:
                 noisy = perturb_sequence(truth, self.config.noise, seed=int(rng.integers(2**31)))
                 if self.spec.regime == "full":
                     truth, noisy = _full_graph_sample(truth, len(truth)), _full_graph_sample(noisy, len(noisy))
-                seqs.append(to_steps(noisy, truth, self.vocab, self.feature_dim))
+                seqs.append(to_steps(noisy, truth, self.vocab, self.feature_dim, self.table))
             bs = self.config.batch_size
             self._val_cache = [seqs[i:i + bs] for i in range(0, len(seqs), bs)]
         return self._val_cache
@@ -275,10 +303,10 @@ class Trainer:
         """Validation loss and mean errors (cm, cm, deg) over all validation nodes."""
         self.net.eval()
         tot, nodes = 0.0, 0
-        sums = {"layout": 0.0, "shape": 0.0, "pos_cm": 0.0, "size_cm": 0.0, "ang_deg": 0.0}
+        sums = {"layout": 0.0, "shape": 0.0, "retrieval": 0.0, "pos_cm": 0.0, "size_cm": 0.0, "ang_deg": 0.0}
         with torch.no_grad():
             for batch in self._val_batches():
-                loss, n, s = run_batch(self.net, batch, self.config.loss, collect_errors=True)
+                loss, n, s = run_batch(self.net, batch, self.config.loss, collect_errors=True, table=self.table)
                 tot += float(loss) * n
                 nodes += n
                 for k in sums:
@@ -300,7 +328,7 @@ class Trainer:
             bar = tqdm(batches, desc=f"{cfg.method}-{cfg.category} epoch {epoch + 1}/{cfg.epochs}",
                        disable=not cfg.progress, leave=False)
             for batch in bar:
-                loss, n, _ = run_batch(self.net, batch, cfg.loss)
+                loss, n, _ = run_batch(self.net, batch, cfg.loss, table=self.table)
                 if n == 0:
                     continue
                 self.optim.zero_grad()
@@ -360,7 +388,7 @@ def train_from_config(config: TrainConfig) -> Path:
         val = val[:config.max_val_rooms]
     path = checkpoint_path(config.out, config.method, config.category)
     path.parent.mkdir(parents=True, exist_ok=True)
-    trainer = Trainer(config, train, val, assets.feature_dim, log_path=path.with_suffix(".log.csv"))
+    trainer = Trainer(config, train, val, assets.feature_dim, log_path=path.with_suffix(".log.csv"), assets=assets)
     net, history = trainer.fit()
     meta = {**config.to_dict(), "best_epoch": trainer.best_epoch, "train_rooms": len(train), "val_rooms": len(val)}
     save_checkpoint(path, net, config.method, config.category, trainer.stats, meta, history)
