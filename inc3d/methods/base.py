@@ -30,9 +30,15 @@ class Generator(abc.ABC):
     def apply(self, update: IncrementalUpdate) -> list[PlacedObject]:
         """Consume one update; return the objects placed or re-placed by it."""
 
-    @abc.abstractmethod
     def scene(self) -> dict[int, PlacedObject]:
-        """All objects placed so far, by id."""
+        """All objects placed so far, by id (kept in ``self._placed``, which ``reset`` clears)."""
+        return dict(self._placed)
+
+    def _keep(self, placed: list[PlacedObject]) -> list[PlacedObject]:
+        """Record objects placed by the current update in the scene, and return them."""
+        for p in placed:
+            self._placed[p.id] = p
+        return placed
 
 
 @dataclass(frozen=True)

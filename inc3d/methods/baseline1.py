@@ -54,15 +54,7 @@ class FullRegenerationGenerator(Generator):
             states, eg, _ = net.encode(graph, classes, boxes, feats, None)
             p_boxes, p_feats = net.decode(states[:, -1], eg, classes, boxes, feats)
             pb, pf = p_boxes.numpy(), p_feats.numpy()
-        out = []
-        for i, o in enumerate(objs):
-            p = place(o.id, o.cls, pb[i], pf[i], self.assets)
-            self._placed[o.id] = p
-            out.append(p)
-        return out
-
-    def scene(self) -> dict[int, PlacedObject]:
-        return dict(self._placed)
+        return self._keep([place(o.id, o.cls, pb[i], pf[i], self.assets) for i, o in enumerate(objs)])
 
 
 register_method(MethodSpec(

@@ -75,15 +75,7 @@ class IncrementalGenerator(Generator):
             for i, o in enumerate(objs):
                 self._cache[o.id] = states[i]
             pb, pf = p_boxes.numpy(), p_feats.numpy()
-        out = []
-        for i, o in enumerate(objs):
-            p = place(o.id, o.cls, pb[i], pf[i], self.assets)
-            self._placed[o.id] = p
-            out.append(p)
-        return out
-
-    def scene(self) -> dict[int, PlacedObject]:
-        return dict(self._placed)
+        return self._keep([place(o.id, o.cls, pb[i], pf[i], self.assets) for i, o in enumerate(objs)])
 
 
 def load_generator(method: str, checkpoint_dir, category: str, assets=None, vocab=None, cls=IncrementalGenerator):

@@ -38,15 +38,7 @@ class PassthroughGenerator(Generator):
         return None if rec is None else rec.asset_id
 
     def apply(self, update: IncrementalUpdate) -> list[PlacedObject]:
-        out = []
-        for o in update.new_objects:
-            p = PlacedObject(o.id, o.cls, o.box, self._asset(o))
-            self._placed[o.id] = p
-            out.append(p)
-        return out
-
-    def scene(self) -> dict[int, PlacedObject]:
-        return dict(self._placed)
+        return self._keep([PlacedObject(o.id, o.cls, o.box, self._asset(o)) for o in update.new_objects])
 
 
 register_method(MethodSpec(
