@@ -15,9 +15,10 @@ keeps its estimate afterwards), from ``numpy.random.default_rng(seed)`` in objec
 - descriptor: the asset's shape feature + N(0, ``descriptor_sigma``) per component (feature units;
   the procedural library's features have a standard deviation of about 0.13 per component).
 
-Defaults (4 cm, 5 %, 5 deg, 0.02) are in the range reported for RGB-D object detection and pose
-pipelines on indoor scenes (a few centimetres of centre error, a few degrees of yaw). All zeros
-gives noise-free perception.
+Defaults (5 cm, 5 %, 5 deg, 0.05) are in the range reported for RGB-D object detection and pose
+pipelines on indoor scenes (a few centimetres of centre error, a few degrees of yaw), and equal
+the input-noise augmentation the methods are trained with (``inc3d.train.augment``), so the
+checkpoints see at playback the noise they were trained on. All zeros gives noise-free perception.
 
 Relations are inferred by the world's rules, :func:`teleop_sim.world.relations.derive_relations`,
 applied to the robot's own estimates, and an edge is sent only when the sequence edge-retention
@@ -70,10 +71,10 @@ def _check_nonneg(obj, names):
 class PerceptionNoise:
     """Perception noise of the robot (see the module docstring); all zeros = perfect perception."""
 
-    position_sigma_m: float = 0.04  # std of the centre error per axis, metres
+    position_sigma_m: float = 0.05  # std of the centre error per axis, metres (= inc3d.train.augment)
     size_sigma_rel: float = 0.05  # std of the relative size error per axis (0.05 = 5 %)
     yaw_sigma_deg: float = 5.0  # std of the yaw error, degrees
-    descriptor_sigma: float = 0.02  # std of the shape-descriptor error per component, feature units
+    descriptor_sigma: float = 0.05  # std of the shape-descriptor error per component, feature units (= inc3d.train.augment)
 
     def __post_init__(self):
         _check_nonneg(self, ("position_sigma_m", "size_sigma_rel", "yaw_sigma_deg", "descriptor_sigma"))

@@ -83,15 +83,15 @@ class RunConfig:
     """
 
     categories: tuple[str, ...] = ("bedroom", "livingroom", "diningroom")  # room categories
-    sessions_per_category: int = 20  # rooms per category over the default link
+    sessions_per_category: int = 60  # rooms per category over the default link
     link: str = "verizon-lte-up"  # default link
     other_links: tuple[str, ...] = ("tmobile-lte-up", "tmobile-umts-up", "wifi", "wifi-lossy")  # link table
-    sessions_per_other_link: int = 2  # rooms per category over each extra link
+    sessions_per_other_link: int = 4  # rooms per category over each extra link
     methods: tuple[str, ...] = DEFAULT_METHODS  # methods on the default link
     other_link_methods: tuple[str, ...] = ("incremental3d", "passthrough")  # methods on the extra links
     stress_rate_hz: float = 100.0  # > 0: also record sessions_per_other_link rooms at this fixed send rate
     noise_method: str = "incremental3d"  # method of the noise sweep
-    noise_sessions: int = 10  # rooms per category in the noise sweep
+    noise_sessions: int = 30  # rooms per category in the noise sweep
     noise_rates: tuple[float, ...] = PAPER_NOISE_RATES  # rates of each noise kind
     n_points: int = 1000  # surface points per object
     seed: int = 0  # rooms / sessions / noise seed

@@ -55,7 +55,7 @@ def test_session_round_trip_with_losses(tmp_path):
     gt = r.ground_truth
     assert gt.scene_id == scene.scene_id and len(gt) == len(scene)
     np.testing.assert_allclose(gt.objects[0].box.centre, scene.objects[0].box.centre, atol=1e-4)
-    assert r.config["link"]["loss_rate"] == 0.3 and r.config["noise"]["position_sigma_m"] == 0.04
+    assert r.config["link"]["loss_rate"] == 0.3 and r.config["noise"]["position_sigma_m"] == 0.05
     assert r.config["robot"]["stress_rate_hz"] == 30.0 and r.config["source"] == "generated"
     frames = r.stream_frames()
     assert set(frames) == {"rgbd_raw", "pointcloud"}

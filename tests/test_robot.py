@@ -179,3 +179,12 @@ def test_batched_footprint_gaps_are_bit_identical():
                   quads):  # overlapping, touching, identical
         ref = np.array([footprint_gap(p, q) for p, q in zip(quads, other)])
         assert np.array_equal(_footprint_gaps(quads, other).view(np.int64), ref.view(np.int64))
+
+
+def test_perception_noise_defaults_match_the_training_augmentation():
+    """The checkpoints are trained on inc3d.train.augment's noise; the recorder's defaults equal it."""
+    from inc3d.train.augment import InputNoiseConfig
+
+    robot, train = PerceptionNoise(), InputNoiseConfig()
+    assert (robot.position_sigma_m, robot.size_sigma_rel, robot.yaw_sigma_deg, robot.descriptor_sigma) == \
+        (train.position_sigma, train.size_sigma, train.yaw_sigma_deg, train.descriptor_sigma)
