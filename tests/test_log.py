@@ -135,6 +135,10 @@ def test_garbage_and_missing_files(tmp_path):
         LogReader(p)
     with pytest.raises(LogError, match="no log file at"):
         LogReader(tmp_path / "absent.mcap")
+    short = tmp_path / "short.mcap"
+    short.write_bytes(b"hello\n")  # shorter than the MCAP magic
+    with pytest.raises(LogCorruptError, match=r"not an MCAP file: expected .*MCAP0.*got b'hello\\n' \(6 bytes"):
+        LogReader(short)
 
 
 def test_corrupted_chunk_is_skipped_with_a_warning(tmp_path):

@@ -61,6 +61,10 @@ class RawMessage:
     data: bytes
 
 
+#: The 8 bytes every MCAP file starts with.
+MCAP_MAGIC = b"\x89MCAP0\r\n"
+
+
 class LogReader:
     """Reads a session log written by :class:`teleop_sim.log.writer.SessionWriter` (or any MCAP
     file following ``docs/log_format.md``).
@@ -104,6 +108,9 @@ class LogReader:
 
     def _read(self) -> None:
         data = self.path.read_bytes()
+        if not data.startswith(MCAP_MAGIC):
+            raise LogCorruptError(self.path, f"not an MCAP file: expected it to start with {MCAP_MAGIC!r}, "
+                                             f"got {data[:len(MCAP_MAGIC)]!r} ({len(data)} bytes in all)")
         reader = StreamReader(io.BytesIO(data), emit_chunks=True, validate_crcs=True)
         schemas: dict[int, Schema] = {}
         channels: dict[int, Channel] = {}
