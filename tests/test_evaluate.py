@@ -393,6 +393,7 @@ def test_cli_evaluate_with_registered_passthrough(tmp_path, assets_dir):
                      "--workers", "0"]) == 2
     assert cli_main(["evaluate", str(tmp_path), "--methods", "nope", "--out", str(tmp_path / "r2"),
                      "--assets", assets_dir, "--workers", "0"]) == 2
+    assert not (tmp_path / "r2").exists()  # a bad method name fails before any unit runs
 
 
 def test_units_of_another_results_version_are_recomputed(tmp_path, assets_dir):

@@ -59,6 +59,11 @@ def config_from_args(args) -> SweepConfig:
         if not any(n.label == "none" for n in noises):
             noises.insert(0, NoiseConfig(seed=args.noise_seed))
     methods = [m.strip() for m in args.methods.split(",") if m.strip()]
+    from inc3d.methods import METHODS
+
+    unknown = [m for m in methods if m not in METHODS]
+    if unknown:  # fail before any log is read, not once per unit
+        raise ValueError(f"unknown method(s) {', '.join(map(repr, unknown))}; expected some of: {', '.join(METHODS)}")
     return SweepConfig(expand_logs(args.logs), methods, args.out, noises,
                        EvalConfig(pacing=args.pacing, n_points=args.points, seed=args.seed),
                        args.assets, args.checkpoints, args.workers, args.scheduler, args.foxglove,

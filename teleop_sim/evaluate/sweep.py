@@ -24,7 +24,6 @@ Execution: ``workers=0`` runs units in this process; ``workers>=1`` (default: th
 from __future__ import annotations
 
 import concurrent.futures as cf
-import inspect
 import json
 import math
 import os
@@ -50,29 +49,20 @@ RESULTS_VERSION = 2  # 2: session rows carry wire_bytes_total and duration_s
 
 
 def default_method_factory(name: str, *, assets: AssetDatabase, checkpoint_dir: str, category: str):
-    """Build a generator through :func:`inc3d.methods.make_method` (passing what it accepts).
+    """Build a generator through :func:`inc3d.methods.make_method`.
 
     A trained method uses ``{name}-{category}.pt``; when that checkpoint is absent and
     ``{name}-all.pt`` exists, the all-categories model is used instead.
     """
-    try:
-        from inc3d.methods import METHODS, make_method
-    except ImportError as e:
-        raise EvaluationError(f"cannot build method {name!r}: inc3d.methods is unavailable ({e})") from e
+    from inc3d.methods import METHODS, checkpoint_path, make_method
+
     if name not in METHODS:
         raise EvaluationError(f"unknown method {name!r}; expected one of: {', '.join(METHODS)}")
-    spec = METHODS[name]
-    if getattr(spec, "trainable", False) and category != "all":
-        from inc3d.methods import checkpoint_path
-        if not checkpoint_path(checkpoint_dir, name, category).is_file() and \
-                checkpoint_path(checkpoint_dir, name, "all").is_file():
-            category = "all"  # one model for all categories when no per-category checkpoint exists
-    params = inspect.signature(make_method).parameters
-    kwargs = {"assets": assets, "checkpoint_dir": checkpoint_dir}
-    if "category" in params or any(p.kind is p.VAR_KEYWORD for p in params.values()):
-        kwargs["category"] = category
-    return make_method(name, **{k: v for k, v in kwargs.items()
-                                if k in params or any(p.kind is p.VAR_KEYWORD for p in params.values())})
+    if METHODS[name].trainable and category != "all" \
+            and not checkpoint_path(checkpoint_dir, name, category).is_file() \
+            and checkpoint_path(checkpoint_dir, name, "all").is_file():
+        category = "all"  # one model for all categories when no per-category checkpoint exists
+    return make_method(name, checkpoint_dir=checkpoint_dir, category=category, assets=assets)
 
 
 @dataclass
