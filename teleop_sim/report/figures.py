@@ -25,6 +25,15 @@ def _colour(coarse: str):
     return _CMAP(i % 20)
 
 
+def _save(fig, path: str | Path) -> Path:
+    """Lay out, write (PNG, 110 dpi) and close a figure; returns the path."""
+    fig.tight_layout()
+    path = Path(path)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
 def noise_figure(long: pd.DataFrame, path: str | Path, method: str = "incremental3d") -> Path:
     """The paper's Figure 5: CD_0/CD_i and F_i/F_0 against the noise rate, one curve per noise kind."""
     fig, axes = plt.subplots(1, 2, figsize=(9, 3.6))
@@ -41,11 +50,7 @@ def noise_figure(long: pd.DataFrame, path: str | Path, method: str = "incrementa
         ax.set_ylim(bottom=0)
     axes[1].legend(fontsize=8)
     fig.suptitle(f"Noise robustness of {label(method)}", fontsize=11)
-    fig.tight_layout()
-    path = Path(path)
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return _save(fig, path)
 
 
 def _draw_boxes(ax, rows: pd.DataFrame, prefix: str, missing_outline: bool):
@@ -91,11 +96,7 @@ def topdown_figure(objects: pd.DataFrame, session: str, methods: list[str], path
         ax.set_title("ground truth" if p == "gt" else label(p), fontsize=8)
     room = o["room_type"].iloc[0] if len(o) else ""
     fig.suptitle(f"{session} ({room}), top view: x right, y up", fontsize=9)
-    fig.tight_layout()
-    path = Path(path)
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return _save(fig, path)
 
 
 def latency_figure(updates: pd.DataFrame, path: str | Path) -> Path:
@@ -110,11 +111,7 @@ def latency_figure(updates: pd.DataFrame, path: str | Path) -> Path:
     ax.set_ylabel("fraction of updates")
     ax.grid(alpha=0.3)
     ax.legend(fontsize=7)
-    fig.tight_layout()
-    path = Path(path)
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return _save(fig, path)
 
 
 def compute_vs_scene_figure(updates: pd.DataFrame, path: str | Path) -> Path:
@@ -132,8 +129,4 @@ def compute_vs_scene_figure(updates: pd.DataFrame, path: str | Path) -> Path:
     ax.set_yscale("log")
     ax.grid(alpha=0.3)
     ax.legend(fontsize=7)
-    fig.tight_layout()
-    path = Path(path)
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return _save(fig, path)
