@@ -8,12 +8,11 @@ grows with the scene, which is the point of the comparison.
 
 from __future__ import annotations
 
-import numpy as np
 import torch
 
 from inc3d.graph import IncrementalUpdate, PlacedObject, Relation
-from inc3d.methods.base import Generator, MethodSpec, register_method
-from inc3d.methods.incremental3d import load_generator, place
+from inc3d.methods.base import Generator
+from inc3d.methods.incremental3d import place, register_trained
 from inc3d.nn import GraphPart, SceneGraphNet, build_local_graph, objects_to_arrays
 
 
@@ -57,10 +56,5 @@ class FullRegenerationGenerator(Generator):
         return self._keep([place(o.id, o.cls, pb[i], pf[i], self.assets) for i, o in enumerate(objs)])
 
 
-register_method(MethodSpec(
-    name="baseline1",
-    description="Baseline 1: full regeneration of every node at every step (mean-pooled context)",
-    factory=lambda checkpoint_dir="checkpoints", category="all", assets=None, vocab=None:
-        load_generator("baseline1", checkpoint_dir, category, assets, vocab, cls=FullRegenerationGenerator),
-    context="mean", regime="full", curriculum=False,
-))
+register_trained("baseline1", "Baseline 1: full regeneration of every node at every step (mean-pooled context)",
+                 cls=FullRegenerationGenerator, context="mean", regime="full", curriculum=False)

@@ -93,17 +93,19 @@ def load_generator(method: str, checkpoint_dir, category: str, assets=None, voca
     return cls(net, assets, name=method)
 
 
-register_method(MethodSpec(
-    name="incremental3d",
-    description="Incremental3D: CLS context, cached old-node embeddings, curriculum training",
-    factory=lambda checkpoint_dir="checkpoints", category="all", assets=None, vocab=None:
-        load_generator("incremental3d", checkpoint_dir, category, assets, vocab),
-    context="cls", regime="incremental", curriculum=True,
-))
-register_method(MethodSpec(
-    name="incremental3d_nocurriculum",
-    description="Incremental3D trained without curriculum (step counts random per batch), the ablation",
-    factory=lambda checkpoint_dir="checkpoints", category="all", assets=None, vocab=None:
-        load_generator("incremental3d_nocurriculum", checkpoint_dir, category, assets, vocab),
-    context="cls", regime="incremental", curriculum=False,
-))
+def register_trained(name: str, description: str, cls=IncrementalGenerator, **spec) -> MethodSpec:
+    """Register a method made from its checkpoint ``{name}-{category}.pt`` by :func:`load_generator`.
+
+    ``spec`` holds the training settings of :class:`MethodSpec` (context, regime, curriculum).
+    """
+    def factory(checkpoint_dir="checkpoints", category="all", assets=None, vocab=None):
+        return load_generator(name, checkpoint_dir, category, assets, vocab, cls=cls)
+
+    return register_method(MethodSpec(name=name, description=description, factory=factory, **spec))
+
+
+register_trained("incremental3d", "Incremental3D: CLS context, cached old-node embeddings, curriculum training",
+                 context="cls", regime="incremental", curriculum=True)
+register_trained("incremental3d_nocurriculum",
+                 "Incremental3D trained without curriculum (step counts random per batch), the ablation",
+                 context="cls", regime="incremental", curriculum=False)
