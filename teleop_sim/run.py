@@ -23,7 +23,6 @@ and the wall time of each stage; the report prints them.
 
 from __future__ import annotations
 
-import argparse
 import concurrent.futures as cf
 import json
 import os

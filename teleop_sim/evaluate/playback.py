@@ -49,7 +49,6 @@ import pandas as pd
 import trimesh
 
 from inc3d.assets import AssetDatabase
-from inc3d.graph import Box
 from inc3d.metrics import (CHAMFER_DIRECTIONS, DEFAULT_FSCORE_THRESHOLD, DEFAULT_NUM_POINTS, layout_errors,
                            object_shape_metrics, sample_surface)
 from inc3d.noise import NoiseConfig, apply_noise

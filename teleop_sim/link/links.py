@@ -253,7 +253,7 @@ class Link:
 
     def _admit(self, queued: deque, pos, sizes: np.ndarray) -> np.ndarray:
         """Drop-tail admission of a burst arriving at clock ``pos``: the packets that fit."""
-        c, srv = self.config, self.server
+        c = self.config
         while queued and queued[0][0][-1] < pos:  # every packet of the oldest burst has begun
             queued.popleft()
         waiting_pk, waiting_b = 0, 0

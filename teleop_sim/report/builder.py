@@ -14,10 +14,8 @@ import os
 import uuid
 from pathlib import Path
 
-import pandas as pd
 
 from teleop_sim.evaluate.provenance import git_commit, machine_info
-from teleop_sim.evaluate.session import EvaluationError
 from teleop_sim.evaluate.sweep import load_units, read_results
 from teleop_sim.report import figures, tables
 from teleop_sim.report.paper import PAPER_HARDWARE, PAPER_NOTES

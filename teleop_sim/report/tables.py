@@ -16,7 +16,7 @@ import math
 import numpy as np
 import pandas as pd
 
-from inc3d.noise import NOISE_TYPES, PAPER_NOISE_RATES
+from inc3d.noise import NOISE_TYPES
 
 #: Method order in tables (others follow alphabetically).
 METHOD_ORDER = ("incremental3d", "incremental3d_nocurriculum", "baseline1", "baseline2", "passthrough")
