@@ -23,13 +23,15 @@ def cpu_model() -> str:
 def git_commit(root: str | os.PathLike | None = None) -> str:
     """HEAD commit of the repository containing ``root`` (default: this package), or ``unknown``.
 
-    A ``+dirty`` suffix marks uncommitted changes to tracked files.
+    A ``+dirty`` suffix marks uncommitted changes to tracked files outside ``reports/`` (a report
+    that is being rewritten does not make the code that wrote it dirty).
     """
     root = Path(root) if root is not None else Path(__file__).resolve().parents[2]
     try:
         head = subprocess.run(["git", "-C", str(root), "rev-parse", "HEAD"], capture_output=True, text=True,
                               timeout=10, check=True).stdout.strip()
-        dirty = subprocess.run(["git", "-C", str(root), "status", "--porcelain", "--untracked-files=no"],
+        dirty = subprocess.run(["git", "-C", str(root), "status", "--porcelain", "--untracked-files=no",
+                                "--", ".", ":(exclude)reports"],
                                capture_output=True, text=True, timeout=10).stdout.strip()
         return head + ("+dirty" if dirty else "")
     except (OSError, subprocess.SubprocessError):
