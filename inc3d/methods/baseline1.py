@@ -12,8 +12,8 @@ import torch
 
 from inc3d.graph import IncrementalUpdate, PlacedObject, Relation
 from inc3d.methods.base import Generator
-from inc3d.methods.incremental3d import place, register_trained
-from inc3d.nn import GraphPart, SceneGraphNet, build_local_graph, objects_to_arrays
+from inc3d.methods.incremental3d import forward_step, place, register_trained
+from inc3d.nn import SceneGraphNet
 
 
 class FullRegenerationGenerator(Generator):
@@ -44,15 +44,8 @@ class FullRegenerationGenerator(Generator):
         objs = list(self._objects.values())
         if not objs:
             return []
-        net = self.net
-        with torch.inference_mode():
-            c, b, f = objects_to_arrays(objs, net.vocab, net.feature_dim)
-            classes, boxes, feats = torch.from_numpy(c), torch.from_numpy(b), torch.from_numpy(f)
-            graph = build_local_graph([GraphPart([o.id for o in objs], self._relations, {})],
-                                      net.encoder.cls_predicate, use_cls=False)
-            states, eg, _ = net.encode(graph, classes, boxes, feats, None)
-            p_boxes, p_feats = net.decode(states[:, -1], eg, classes, boxes, feats)
-            pb, pf = p_boxes.numpy(), p_feats.numpy()
+        with torch.inference_mode():  # the whole graph, no cache, no CLS (a "mean" context network)
+            _, _, pb, pf = forward_step(self.net, objs, self._relations, {}, None)
         return self._keep([place(o.id, o.cls, pb[i], pf[i], self.assets) for i, o in enumerate(objs)])
 
 

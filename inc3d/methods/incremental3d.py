@@ -28,6 +28,29 @@ def place(obj_id: int, cls: str, box_row: np.ndarray, feature: np.ndarray, asset
     return PlacedObject(obj_id, cls, box, None if rec is None else rec.asset_id)
 
 
+def forward_step(net: SceneGraphNet, objs, relations, cache: dict, cls_state):
+    """One inference pass: encode ``objs`` (the active nodes) with the cached old nodes that
+    ``relations`` link to them (and the CLS node when the network has one), then decode.
+
+    Args:
+        net: the trained network.
+        objs: the N objects to predict.
+        relations: edges among them and to cached old nodes; edges to unknown ids are skipped.
+        cache: id -> (L+1, H) embeddings of old nodes (read only).
+        cls_state: (1, H) CLS state of the previous step, or None without CLS.
+
+    Returns:
+        (states (N, L+1, H), new CLS state or None, boxes (N, 7) ndarray, shape codes (N, D) ndarray).
+    """
+    c, b, f = objects_to_arrays(objs, net.vocab, net.feature_dim)
+    classes, boxes, feats = torch.from_numpy(c), torch.from_numpy(b), torch.from_numpy(f)
+    graph = build_local_graph([GraphPart([o.id for o in objs], relations, cache)],
+                              net.encoder.cls_predicate, net.uses_cls)
+    states, eg, cls_out = net.encode(graph, classes, boxes, feats, cls_state)
+    p_boxes, p_feats = net.decode(states[:, -1], eg, classes, boxes, feats)
+    return states, cls_out, p_boxes.numpy(), p_feats.numpy()
+
+
 class IncrementalGenerator(Generator):
     """Step-by-step generator over a trained :class:`SceneGraphNet` (context ``cls`` or ``none``).
 
@@ -62,21 +85,13 @@ class IncrementalGenerator(Generator):
         objs = update.new_objects
         if not objs:
             return []
-        net = self.net
         with torch.inference_mode():
-            c, b, f = objects_to_arrays(objs, net.vocab, net.feature_dim)
-            classes, boxes, feats = torch.from_numpy(c), torch.from_numpy(b), torch.from_numpy(f)
-            graph = build_local_graph([GraphPart([o.id for o in objs], update.new_relations, self._cache)],
-                                      net.encoder.cls_predicate, net.uses_cls)
-            states, eg, cls_out = net.encode(graph, classes, boxes, feats, self._cls)
-            p_boxes, p_feats = net.decode(states[:, -1], eg, classes, boxes, feats)
-            if net.uses_cls:
+            states, cls_out, pb, pf = forward_step(self.net, objs, update.new_relations, self._cache, self._cls)
+            if self.net.uses_cls:
                 self._cls = cls_out
             for i, o in enumerate(objs):
                 self._cache[o.id] = states[i]
-            pb, pf = p_boxes.numpy(), p_feats.numpy()
         return self._keep([place(o.id, o.cls, pb[i], pf[i], self.assets) for i, o in enumerate(objs)])
-
 
 def load_generator(method: str, checkpoint_dir, category: str, assets=None, vocab=None, cls=IncrementalGenerator):
     """Load ``{checkpoint_dir}/{method}-{category}.pt`` (else ``{method}-all.pt``) into a generator class."""
