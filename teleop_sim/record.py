@@ -37,10 +37,19 @@ import numpy as np
 from inc3d.graph import Scene
 from teleop_sim.link import DEFAULT_STREAMS, LinkConfig, StreamSpec, make_link, simulate_streams
 from teleop_sim.link.config import MODELS
+from teleop_sim.link.streams import MeasuredFrames
 from teleop_sim.log import topics
 from teleop_sim.log.schemas import dumps, encode_scene, encode_updates
 from teleop_sim.log.writer import SessionWriter
 from teleop_sim.robot import PerceptionNoise, Robot, RobotConfig
+
+#: Perception modes: ``rendered`` (:mod:`teleop_sim.perception`, Algorithm 2 on rendered RGB-D
+#: frames) and ``oracle`` (:class:`teleop_sim.robot.Robot`: true boxes plus Gaussian noise).
+PERCEPTION_MODES = topics.PERCEPTION_MODES
+
+
+class PerceptionWarning(UserWarning):
+    """The robot's perception reported something (e.g. nothing was confirmed: an empty session)."""
 
 
 @dataclass
@@ -48,7 +57,9 @@ class SessionConfig:
     """Everything a session depends on besides its room and seed."""
 
     link: LinkConfig = field(default_factory=LinkConfig)
-    noise: PerceptionNoise = field(default_factory=PerceptionNoise)
+    perception_mode: str = "oracle"  # rendered (Algorithm 2 on rendered RGB-D) or oracle (true boxes + noise)
+    perception: object = None  # teleop_sim.perception.PerceptionConfig for rendered mode; None = its defaults
+    noise: PerceptionNoise = field(default_factory=PerceptionNoise)  # the oracle's noise (oracle mode only)
     robot: RobotConfig = field(default_factory=RobotConfig)
     streams: tuple[StreamSpec, ...] = DEFAULT_STREAMS  # comparison streams (empty: none)
     stream_batch_frames: int = 30  # frames per message on the stream channel
@@ -56,6 +67,12 @@ class SessionConfig:
     sequence: object = None  # inc3d.datasets.sequences.SequenceConfig, None = defaults
 
     def __post_init__(self):
+        if self.perception_mode not in PERCEPTION_MODES:
+            raise ValueError(f"perception mode must be one of: {', '.join(PERCEPTION_MODES)}; "
+                             f"got {self.perception_mode!r}")
+        if self.perception is not None and self.perception_mode != "rendered":
+            raise ValueError(f"a PerceptionConfig applies to rendered perception only, got perception_mode "
+                             f"{self.perception_mode!r}")
         if not isinstance(self.stream_batch_frames, int) or self.stream_batch_frames < 1:
             raise ValueError(f"stream_batch_frames must be an integer >= 1, got {self.stream_batch_frames!r}")
         names = [s.name for s in self.streams]
@@ -103,19 +120,71 @@ def link_tag(config: LinkConfig) -> str:
     return re.sub(r"[^A-Za-z0-9._-]+", "-", tag)
 
 
+def _perceive_session():
+    """The rendered pipeline's entry point (imported on first use: it needs embreex)."""
+    try:
+        from teleop_sim.perception import perceive_session
+    except ImportError as e:
+        raise ValueError(f"rendered perception is unavailable ({e}); record with perception mode 'oracle'") from e
+    return perceive_session
+
+
+def perceive(scene: Scene, config: SessionConfig | None = None, seed: int = 0, assets=None, plan=None):
+    """The robot's side of a session in ``config.perception_mode``.
+
+    Returns:
+        ``(sent, perceived)``: the :class:`~teleop_sim.robot.SentUpdate` list in send order, and
+        the :class:`teleop_sim.perception.PerceivedSession` (rendered mode) or None (oracle mode).
+    """
+    config = config if config is not None else SessionConfig()
+    seed_p = session_seeds(seed)["perception"]
+    if config.perception_mode == "oracle":
+        robot = Robot(scene, assets, config.noise, config.robot, config.sequence, seed=seed_p, plan=plan)
+        return robot.updates(), None
+    perceived = _perceive_session()(scene, assets, config=config.perception, seed=seed_p, robot_config=config.robot,
+                                    sequence_config=config.sequence, plan=plan)
+    return list(perceived.updates), perceived
+
+
 def prepare_session(scene: Scene, config: SessionConfig | None = None, seed: int = 0, assets=None,
                     plan=None) -> list:
     """The robot's side of a session, before anything is sent: plan the insertion path, perceive
-    every object and infer the relations (:class:`teleop_sim.robot.Robot`); returns the
+    the room (rendered or oracle, :func:`perceive`) and infer the relations; returns the
     :class:`~teleop_sim.robot.SentUpdate` list in send order."""
-    config = config if config is not None else SessionConfig()
-    robot = Robot(scene, assets, config.noise, config.robot, config.sequence,
-                  seed=session_seeds(seed)["perception"], plan=plan)
-    return robot.updates()
+    return perceive(scene, config, seed, assets, plan)[0]
+
+
+def _perception_metadata(config: SessionConfig, perceived) -> dict:
+    out = {"mode": config.perception_mode, "config": None}
+    if perceived is not None:
+        pc = config.perception
+        if pc is None:
+            from teleop_sim.perception import PerceptionConfig
+            pc = PerceptionConfig()
+        out.update(config=pc.to_dict(), counters={k: int(v) for k, v in sorted(perceived.counters.items())},
+                   warnings=[str(w) for w in perceived.warnings], n_nodes=len(perceived.diagnostics),
+                   n_frames=len(perceived.frames))
+    return out
+
+
+def _stream_metadata(config: SessionConfig, measured: MeasuredFrames | None) -> list[dict]:
+    out = []
+    for s in config.streams:
+        d = s.to_dict()
+        if measured is not None and s.name in measured.frame_bytes:
+            b = np.asarray(measured.frame_bytes[s.name])
+            d.update(frame_bytes=int(round(float(b.mean()))) if b.size else 0, rate_hz=round(measured.rate_hz(), 6),
+                     frame_bytes_source="measured",
+                     description=f"measured: the rendered robot's {s.name} frames, encoded (mean bytes per frame)")
+        else:
+            d["frame_bytes_source"] = "nominal"
+        out.append(d)
+    return out
 
 
 def record_session(scene: Scene, path: str | Path, config: SessionConfig | None = None, seed: int = 0,
-                   assets=None, source: str = "generated", plan=None, sent: list | None = None) -> SessionResult:
+                   assets=None, source: str = "generated", plan=None, sent: list | None = None,
+                   perceived=None) -> SessionResult:
     """Record one session of ``scene`` into ``path`` (written atomically).
 
     Args:
@@ -127,12 +196,36 @@ def record_session(scene: Scene, path: str | Path, config: SessionConfig | None 
         source: recorded in the metadata (``generated`` or ``sgfront``).
         plan: a ready :class:`~inc3d.datasets.sequences.SequencePlan` (skips planning).
         sent: the updates from :func:`prepare_session` with the same scene, config and seed
-            (skips the robot; used by the benchmark to time the streaming path on its own).
+            (skips the robot; used by the benchmark to time the streaming path on its own);
+            oracle mode only.
+        perceived: the :class:`teleop_sim.perception.PerceivedSession` of :func:`perceive` with the
+            same scene, config and seed (skips the robot); rendered mode only.
+
+    A rendered session also writes the perception diagnostics (``/perception/nodes``), the
+    frame poses (``/perception/frames``), the sample frame (PNG attachments) and, for its
+    comparison streams, the measured frame sizes. A session where nothing was confirmed is
+    recorded without updates; the pipeline's warnings are re-issued as :class:`PerceptionWarning`
+    and kept in the ``perception`` metadata.
     """
     config = config if config is not None else SessionConfig()
     seeds = session_seeds(seed)
-    if sent is None:
+    if config.perception_mode == "rendered":
+        if sent is not None:
+            raise ValueError("sent= is for oracle sessions; pass the rendered robot's output as perceived=")
+        if perceived is None:
+            sent, perceived = perceive(scene, config, seed, assets, plan)
+        else:
+            sent = list(perceived.updates)
+        for w in perceived.warnings:
+            warnings.warn(PerceptionWarning(f"{scene.scene_id}: {w}"), stacklevel=2)
+    elif perceived is not None:
+        raise ValueError("perceived= is for rendered sessions; this config's perception_mode is 'oracle'")
+    elif sent is None:
         sent = prepare_session(scene, config, seed, assets, plan)
+    measured = None
+    if perceived is not None:
+        measured = MeasuredFrames(np.asarray(perceived.stream_frame_times_ns, dtype=np.int64),
+                                  {k: np.asarray(v, dtype=np.int64) for k, v in perceived.stream_frame_bytes.items()})
     payloads = encode_updates([s.update for s in sent], [s.sequence for s in sent], [s.send_time_ns for s in sent])
     link = make_link(config.link)
     send = np.array([s.send_time_ns for s in sent], dtype=np.int64)
@@ -141,16 +234,18 @@ def record_session(scene: Scene, path: str | Path, config: SessionConfig | None 
     end = int(send.max()) if send.size else start
     period = max((1e9 / s.rate_hz for s in config.streams), default=0.0)
     duration = max(end - start, 0) + int(round(period))
-    streams = simulate_streams(link, duration, config.streams, seed=seeds["link"], start_ns=start)
+    streams = simulate_streams(link, duration, config.streams, seed=seeds["link"], start_ns=start, measured=measured)
 
+    stream_meta = _stream_metadata(config, measured)
     metadata = {
         "format": topics.FORMAT_NAME, "format_version": str(topics.FORMAT_VERSION),
         "scene_id": scene.scene_id, "room_type": scene.room_type, "source": source, "seed": str(int(seed)),
         "link": json.dumps(config.link.to_dict(), sort_keys=True),
         "noise": json.dumps(config.noise.to_dict(), sort_keys=True),
         "robot": json.dumps(config.robot.to_dict(), sort_keys=True),
-        "streams": json.dumps([s.to_dict() for s in config.streams], sort_keys=True),
+        "streams": json.dumps(stream_meta, sort_keys=True),
         "versions": json.dumps(_versions(), sort_keys=True),
+        "perception": json.dumps(_perception_metadata(config, perceived), sort_keys=True),
     }
     with SessionWriter(path, chunk_size=config.chunk_size) as w:
         w.write_metadata(metadata)
@@ -173,22 +268,40 @@ def record_session(scene: Scene, path: str | Path, config: SessionConfig | None 
                    "lost_packets": cols["lost_packets"][i], "dropped_packets": cols["dropped_packets"][i],
                    "retransmissions": cols["retransmissions"][i]}
             w.write(topics.LINK_STATS, dumps(rec), t_send if lost else t_arr, t_send, s.sequence)
+        rates = {d["name"]: d["rate_hz"] for d in stream_meta}
         for spec in config.streams:
             sd = streams[spec.name]
             b = config.stream_batch_frames
             for j in range(0, len(sd), b):
                 sl = slice(j, j + b)
                 arr = sd.arrival_time_ns[sl]
-                msg = {"stream": spec.name, "rate_hz": spec.rate_hz, "first_frame": j,
+                msg = {"stream": spec.name, "rate_hz": rates[spec.name], "first_frame": j,
                        "frame_bytes": sd.payload_bytes[sl].tolist(), "wire_bytes": sd.wire_bytes[sl].tolist(),
                        "packets": sd.packets[sl].tolist(), "send_time_ns": sd.send_time_ns[sl].tolist(),
                        "arrival_time_ns": [None if a < 0 else a for a in arr.tolist()],
                        "lost": sd.lost[sl].tolist()}
                 t0 = int(sd.send_time_ns[j])
                 w.write(topics.STREAM_FRAMES, dumps(msg), t0, t0, j)
+        if perceived is not None:
+            _write_perception(w, perceived, sent, start)
     ok = ~d.lost
     return SessionResult(Path(path), scene.scene_id, len(sent), int(ok.sum()), int(sum(map(len, payloads))),
                          duration, (d.arrival_time_ns - d.send_time_ns)[ok])
+
+
+def _write_perception(w: SessionWriter, perceived, sent: list, start_ns: int) -> None:
+    """The perception channels and attachments of a rendered session."""
+    from teleop_sim.log.perception import PNG, encode_frame_batches, encode_node_diagnostic, encode_sample_frame
+
+    emitted = {o.id: (o, s.update.step) for s in sent for o in s.update.new_objects}
+    for k, diag in enumerate(perceived.diagnostics):
+        est, step = emitted.get(int(diag.node_id), (None, None))
+        t = int(diag.emit_time_ns)
+        w.write(topics.PERCEPTION_NODES, encode_node_diagnostic(diag, est, step), t, t, k)
+    for data, j, t in encode_frame_batches(list(perceived.frames)):
+        w.write(topics.PERCEPTION_FRAMES, data, t, t, j)
+    for name, png in encode_sample_frame(perceived.sample_frame or {}).items():
+        w.write_attachment(name, png, PNG, start_ns)
 
 
 def record_sessions(scenes: list[Scene], out_dir: str | Path, config: SessionConfig | None = None, seed: int = 0,

@@ -67,7 +67,7 @@ def test_round_trip_arrival_order_and_config(tmp_path):
     np.testing.assert_allclose(u.new_objects[0].box.centre, ups[0].new_objects[0].box.centre, atol=1e-4)
     np.testing.assert_allclose(u.new_objects[0].shape_feature, ups[0].new_objects[0].shape_feature, atol=1e-4)
     assert u.new_relations == ups[0].new_relations
-    assert r.config["seed"] == 7 and r.config["link"] == {"model": "ideal"} and r.config["format_version"] == 1
+    assert r.config["seed"] == 7 and r.config["link"] == {"model": "ideal"} and r.config["format_version"] == FORMAT_VERSION == 2
     gt = r.ground_truth
     assert gt.scene_id == "room-1" and len(gt) == 6 and gt.objects[3].asset_id == "a-3"
     assert r.schemas[topics.UPDATES] == ("teleop_sim.RobotUpdate", "jsonschema")
@@ -162,7 +162,7 @@ def test_truncated_file_yields_complete_chunks(tmp_path):
     path = tmp_path / "s.mcap"
     _write(path, _scene(), chunk_size=512, n_stats=40)
     full = path.read_bytes()
-    path.write_bytes(full[: int(len(full) * 0.6)])
+    path.write_bytes(full[: int(len(full) * 0.4)])
     with pytest.warns(LogRecoveryWarning, match=r"recovered \d+ messages"):
         r = LogReader(path)
     assert r.truncated and r.problems >= 1

@@ -19,7 +19,9 @@ Per update (one row of ``updates.parquet``):
 - ``queue_ns``: ``start - arrival`` (realtime), 0 in afap. ``link_ns``: ``arrival - send``.
 - ``rate_hz``: 1e9 / (finish_i - finish_{i-1}); NaN for the first update.
 - layout errors (mean E_pos cm, E_size cm, E_ang deg) and shape accuracy (mean ``cd``, ``fscore``)
-  of the objects this update placed, paired with the ground truth by object id; ``scene_cd`` /
+  of the objects this update placed, paired with the ground truth (by object id for an oracle
+  log; through the perception diagnostics for a rendered one, :mod:`teleop_sim.evaluate.pairing`:
+  a false node or a duplicate is placed but scored against nothing); ``scene_cd`` /
   ``scene_fscore``: means over every object placed so far (``n_scene``), i.e. the operator's
   current reconstruction of what has been sent (objects not yet seen are not counted here).
 
@@ -32,6 +34,15 @@ points, so an exact reconstruction scores CD 0 and F-score 1 at any ``n_points``
 object that was never generated (lost on the link, removed by noise) is *missing*: it counts as one
 point at its GT centre for CD and F-score 0 (:func:`inc3d.metrics.missing_object_metrics`); it has
 no layout error (NaN, excluded from layout means, counted in ``n_missing``).
+
+Pairing: a rendered robot numbers its own nodes; each node is paired with the true object it
+came from through the diagnostics channel (never through the update the operator sees), by the
+rule of :mod:`teleop_sim.evaluate.pairing`. An object perception never emitted (a *miss*) is
+missing like one lost on the link; ``objects.parquet`` says which (``perceived`` False) and
+carries the node id it was paired with (``node_id``). False nodes (false positives and
+duplicates) are counted in the session row (``n_false_nodes``, ``n_false_positive``,
+``n_duplicate``, ``n_missed_perception``) and listed in ``nodes`` with the robot's own errors
+(:mod:`teleop_sim.evaluate.perception`).
 
 The session row (``summary``) aggregates both.
 """
@@ -52,6 +63,7 @@ from inc3d.assets import AssetDatabase
 from inc3d.metrics import (CHAMFER_DIRECTIONS, DEFAULT_FSCORE_THRESHOLD, DEFAULT_NUM_POINTS, layout_errors,
                            object_shape_metrics, sample_surface)
 from inc3d.noise import NoiseConfig, apply_noise
+from teleop_sim.evaluate.perception import node_table, perception_summary
 from teleop_sim.evaluate.session import EvaluationError, SessionData
 
 PACINGS = ("realtime", "afap")
@@ -106,12 +118,15 @@ class UnitResult:
         objects: one row per ground-truth object.
         summary: the session row (flat dict of numbers and names).
         trace: per update ``(finish_ns, {id: (cls, (7,) box array, asset_id)})`` when kept.
+        nodes: one row per node the robot emitted (rendered sessions; empty for oracle ones),
+            :func:`teleop_sim.evaluate.perception.node_table`.
     """
 
     updates: pd.DataFrame
     objects: pd.DataFrame
     summary: dict
     trace: list = field(default_factory=list)
+    nodes: pd.DataFrame = field(default_factory=pd.DataFrame)
 
 
 def _seed(*parts: int) -> int:
@@ -184,7 +199,9 @@ def evaluate_session(session: SessionData, generator, method: str, assets: Asset
             f"({len(assets)} assets), e.g. {unknown[0]!r}; evaluate with the database the session was "
             f"recorded with (--assets DIR)")
     arrivals = session.arrivals
-    received_ids = {o.id for a in arrivals for o in a.update.new_objects}
+    pairing = session.pairing()
+    truth_of = pairing.truth_of
+    received_ids = {truth_of(o.id) for a in arrivals for o in a.update.new_objects} - {None}
     noisy = apply_noise([a.update for a in arrivals],
                         NoiseConfig(noise.kind, noise.rate, _seed(noise.seed, config.seed, zlib.crc32(session.session_id.encode()))),
                         classes=assets.classes or None)
@@ -219,14 +236,13 @@ def evaluate_session(session: SessionData, generator, method: str, assets: Asset
             link = a.arrival_time_ns - a.send_time_ns
             latency = finish - a.send_time_ns if config.pacing == "realtime" else link + compute
             meshes.update(placed_meshes)
-            pairs = [(p.box, gt_by_id[p.id].box) for p in placed if p.id in gt_by_id]
-            err = layout_errors([b for b, _ in pairs], [g for _, g in pairs])
+            matched = [(p, gt_by_id[t]) for p in placed if (t := truth_of(p.id)) in gt_by_id]
+            err = layout_errors([p.box for p, _ in matched], [g.box for _, g in matched])
             step_shape = []
-            for p in placed:  # shape accuracy of each placement, kept for the final scene
-                if p.id in gt_by_id:
-                    cd, f = _shape(placed_meshes[p.id], gt_by_id[p.id], gt_points, assets, config)
-                    shape[p.id] = (cd, f, np.array(p.transform, dtype=np.float64), p.asset_id)
-                    step_shape.append((cd, f))
+            for p, g in matched:  # shape accuracy of each placement, kept for the final scene
+                cd, f = _shape(placed_meshes[p.id], g, gt_points, assets, config)
+                shape[g.id] = (cd, f, np.array(p.transform, dtype=np.float64), p.asset_id)
+                step_shape.append((cd, f))
             rows.append({
                 "step": int(upd.step), "sequence": int(a.sequence), "n_new": len(upd.new_objects),
                 "n_relations": len(upd.new_relations), "n_placed": len(placed),
@@ -245,22 +261,25 @@ def evaluate_session(session: SessionData, generator, method: str, assets: Asset
             if config.keep_trace:
                 trace.append((int(finish), {i: (p.cls, p.box.as_array(), p.asset_id)
                                             for i, p in generator.scene().items()}))
-        final = dict(generator.scene())
+        final = {t: p for node, p in generator.scene().items() if (t := truth_of(node)) in gt_by_id}
     finally:
         if threads is not None:
             import torch
             torch.set_num_threads(threads)
 
     missing_ids = {i for i in gt_by_id if i not in final}
+    removed_truth = {truth_of(n) for n in noisy.removed_nodes} - {None}
+    to_node = pairing.truth_to_node
+    missed = set(pairing.missed)
     obj_rows = []
     for obj in gt.objects:
         if obj.id not in gt_points:
             gt_points[obj.id] = _gt_points(obj, assets, config.n_points, config.seed)
         gt_pts = gt_points[obj.id]
         p = final.get(obj.id)
-        row = {"object_id": obj.id, "gt_cls": obj.cls, "coarse": obj.coarse, "gt_asset": obj.asset_id,
-               "missing": p is None, "received": obj.id in received_ids,
-               "removed_by_noise": obj.id in noisy.removed_nodes,
+        row = {"object_id": obj.id, "node_id": to_node.get(obj.id), "gt_cls": obj.cls, "coarse": obj.coarse,
+               "gt_asset": obj.asset_id, "missing": p is None, "perceived": obj.id not in missed,
+               "received": obj.id in received_ids, "removed_by_noise": obj.id in removed_truth,
                **{f"gt_{k}": v for k, v in zip(("cx", "cy", "cz", "sx", "sy", "sz", "yaw"), obj.box.as_array())}}
         if p is None:
             cd, f = object_shape_metrics(None, gt_pts, obj.box.centre, config.fscore_threshold, config.chamfer_directions)
@@ -271,7 +290,7 @@ def evaluate_session(session: SessionData, generator, method: str, assets: Asset
             if last is not None and last[3] == p.asset_id and np.array_equal(last[2], np.asarray(p.transform)):
                 cd, f = last[:2]  # the final placement is the last one scored
             else:
-                cd, f = _shape(_place([p], assets)[obj.id], obj, gt_points, assets, config)
+                cd, f = _shape(_place([p], assets)[p.id], obj, gt_points, assets, config)
             e = layout_errors([p.box], [obj.box])
             row.update(pred_cls=p.cls, pred_asset=p.asset_id, e_pos_cm=float(e.pos_cm[0]),
                        e_size_cm=float(e.size_cm[0]), e_ang_deg=float(e.ang_deg[0]),
@@ -282,15 +301,21 @@ def evaluate_session(session: SessionData, generator, method: str, assets: Asset
 
     updates = pd.DataFrame(rows)
     objects = pd.DataFrame(obj_rows)
+    if len(objects):
+        objects["node_id"] = objects["node_id"].astype("Int64")  # None for a missed object
+    nodes = node_table(session, pairing)
     ident = {"session": session.session_id, "scene_id": gt.scene_id, "room_type": session.room_type,
              "link": session.link, "method": method, "noise_kind": noise.kind, "noise_rate": float(noise.rate),
              "noise": noise.label, "pacing": config.pacing}
     for df in (updates, objects):
         for k, v in reversed(list(ident.items())):
             df.insert(0, k, v)
+    for k in ("scene_id", "session"):
+        nodes.insert(0, k, ident[k])
     summary = dict(ident)
     summary.update(_session_summary(updates, objects, session, noisy, len(missing_ids), config))
-    return UnitResult(updates, objects, summary, trace)
+    summary.update(perception_summary(session, nodes, pairing))
+    return UnitResult(updates, objects, summary, trace, nodes)
 
 
 def _session_summary(updates: pd.DataFrame, objects: pd.DataFrame, session: SessionData, noisy, n_missing,
@@ -311,7 +336,7 @@ def _session_summary(updates: pd.DataFrame, objects: pd.DataFrame, session: Sess
     return {
         "n_updates": n, "n_sent": session.sent if session.sent is not None else n,
         "n_objects_gt": int(len(objects)), "n_missing": int(n_missing),
-        "n_lost_link": int((~objects["received"]).sum()) if len(objects) else 0,
+        "n_lost_link": int((objects["perceived"] & ~objects["received"]).sum()) if len(objects) else 0,
         "n_removed_noise": int(objects["removed_by_noise"].sum()) if len(objects) else 0,
         "noise_items": int(noisy.n_items), "noise_corrupted": int(noisy.n_corrupted),
         "problems": int(session.problems),

@@ -64,6 +64,10 @@ class SessionData:
         streams: stream-comparison statistics, name -> dict (``bytes_per_msg``, ``wire_bytes_per_msg``,
             ``rate_hz``, ``frames``, ``lost``, ``offered_kbps``, ``latencies_ns``).
         source: path of the log, or None.
+        perception: what the rendered robot's simulator recorded (empty for an oracle log):
+            ``mode`` (``rendered``/``oracle``), ``diagnostics`` (``teleop_sim.NodeDiagnostic``
+            dicts), ``frames`` (``LogReader.perception_frames()`` arrays), ``attachments``
+            (name -> (media type, bytes): the sample frame).
     """
 
     session_id: str
@@ -74,6 +78,7 @@ class SessionData:
     sent: int | None = None
     streams: dict[str, dict] = field(default_factory=dict)
     source: str | None = None
+    perception: dict = field(default_factory=dict)
 
     def __post_init__(self):
         self.arrivals = sorted(self.arrivals, key=lambda a: (a.arrival_time_ns, a.sequence))
@@ -81,6 +86,23 @@ class SessionData:
             if a.arrival_time_ns < a.send_time_ns:
                 raise EvaluationError(f"session {self.session_id}: update seq {a.sequence} arrives at "
                                       f"{a.arrival_time_ns} ns, before its send time {a.send_time_ns} ns")
+
+    @property
+    def perception_mode(self) -> str:
+        """``rendered`` or ``oracle`` (a log without the ``perception`` metadata is an oracle log)."""
+        meta = self.config.get("perception")
+        mode = meta.get("mode") if isinstance(meta, dict) else None
+        return str(mode or self.perception.get("mode") or "oracle")
+
+    def pairing(self):
+        """Robot node -> true object (:func:`teleop_sim.evaluate.pairing.pair_nodes`): through the
+        diagnostics of a rendered session, the identity for an oracle one."""
+        from teleop_sim.evaluate.pairing import NodePairing, pair_nodes
+
+        gt_ids = [o.id for o in self.ground_truth.objects]
+        if self.perception_mode == "rendered":
+            return pair_nodes(self.perception.get("diagnostics", []), gt_ids)
+        return NodePairing.for_identity(gt_ids)
 
     @property
     def room_type(self) -> str:
@@ -148,6 +170,8 @@ def load_session(path: str | Path) -> SessionData:
             received = list(reader.iter_updates())
             stats = list(reader.link_stats()) if hasattr(reader, "link_stats") else []
             streams = _read_streams(reader)
+            perception = {"diagnostics": reader.perception_nodes(), "frames": reader.perception_frames(),
+                          "attachments": dict(reader.attachments)} if hasattr(reader, "perception_nodes") else {}
     except EvaluationError:
         raise
     except Exception as e:  # noqa: BLE001 - any reader failure means the log is unusable
@@ -160,7 +184,9 @@ def load_session(path: str | Path) -> SessionData:
     if gt is None or len(getattr(gt, "objects", [])) == 0:
         raise EvaluationError(f"nothing usable in log {path}: no ground truth could be read "
                               f"({len(arrivals)} updates, {problems} unreadable records)")
-    if not arrivals:
+    meta = config.get("perception") if isinstance(config.get("perception"), dict) else {}
+    empty_by_perception = not stats and meta.get("mode") == "rendered"  # nothing confirmed: every object missed
+    if not arrivals and not empty_by_perception:
         raise EvaluationError(f"nothing usable in log {path}: no update could be read "
                               f"({problems} unreadable records)")
     truncated = bool(_get(reader, "truncated", default=False))
@@ -170,7 +196,7 @@ def load_session(path: str | Path) -> SessionData:
             f"({sum(len(a.update.new_objects) for a in arrivals)} objects) up to its last complete chunk; "
             f"{problems} malformed or unreadable records skipped"), stacklevel=2)
     return SessionData(path.stem, gt, arrivals, config, problems, None if sent is None else int(sent),
-                       streams, str(path))
+                       streams, str(path), perception)
 
 
 def _read_streams(reader) -> dict[str, dict]:

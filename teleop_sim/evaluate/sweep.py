@@ -5,8 +5,10 @@ On disk (``OUT`` is the results directory)::
     OUT/units/<session>__<method>__<noise>__<pacing>/
         updates.parquet   one row per played update
         objects.parquet   one row per ground-truth object (final scene)
+        nodes.parquet     one row per node the robot emitted (rendered sessions; perception errors)
         session.json      the session row, plus the unit's spec
-    OUT/updates.parquet, OUT/objects.parquet, OUT/sessions.parquet   all units concatenated
+    OUT/sample_frames/<session>/{colour,depth}.png   a rendered session's sample camera frame
+    OUT/updates.parquet, OUT/objects.parquet, OUT/nodes.parquet, OUT/sessions.parquet   all units concatenated
     OUT/summary.json      aggregates per (method, noise, pacing, room type), provenance, failures
     OUT/foxglove/<session>__<method>.mcap   optional Foxglove export (noise-free units)
 
@@ -40,12 +42,13 @@ import pandas as pd
 
 from inc3d.assets import AssetDatabase
 from inc3d.noise import NoiseConfig
+from teleop_sim.evaluate.perception import NODE_COLUMNS
 from teleop_sim.evaluate.playback import EvalConfig, UnitResult, evaluate_session
 from teleop_sim.evaluate.provenance import git_commit, machine_info
 from teleop_sim.evaluate.session import EvaluationError, RecoveredLogWarning, SessionData, load_session
 
 RESULTS_FORMAT = "teleop-inc3d-results"
-RESULTS_VERSION = 2  # 2: session rows carry wire_bytes_total and duration_s
+RESULTS_VERSION = 3  # 2: session rows carry wire_bytes_total and duration_s; 3: perception pairing, nodes.parquet
 
 
 def default_method_factory(name: str, *, assets: AssetDatabase, checkpoint_dir: str, category: str):
@@ -269,6 +272,8 @@ def run_unit(spec: UnitSpec) -> dict:
     tmp.mkdir(parents=True)
     result.updates.to_parquet(tmp / "updates.parquet", index=False)
     result.objects.to_parquet(tmp / "objects.parquet", index=False)
+    result.nodes.to_parquet(tmp / "nodes.parquet", index=False)
+    _write_sample_frame(Path(spec.out_dir), session)
     info = {"format": RESULTS_FORMAT, "version": RESULTS_VERSION, "key": spec.key,
             "source": session.source or spec.session_id, "session_config": session.config,
             "streams": {k: {**v, "latencies_ns": list(v.get("latencies_ns", []))} for k, v in session.streams.items()},
@@ -285,6 +290,24 @@ def run_unit(spec: UnitSpec) -> dict:
     except OSError:  # another worker finished the same unit first
         shutil.rmtree(tmp, ignore_errors=True)
     return {"key": spec.key, "status": "computed", "error": None, "warnings": warns}
+
+
+def _write_sample_frame(out_dir: Path, session: SessionData) -> None:
+    """``OUT/sample_frames/<session>/{colour,depth,instance}.png`` from the log's attachments (once)."""
+    from teleop_sim.log import topics
+
+    att = (session.perception or {}).get("attachments") or {}
+    names = {topics.SAMPLE_COLOUR_ATTACHMENT: "colour.png", topics.SAMPLE_DEPTH_ATTACHMENT: "depth.png",
+             topics.SAMPLE_INSTANCE_ATTACHMENT: "instance.png"}
+    if not any(n in att for n in names):
+        return
+    d = out_dir / "sample_frames" / re.sub(r"[^A-Za-z0-9_.\-]", "_", session.session_id)
+    d.mkdir(parents=True, exist_ok=True)
+    for name, fn in names.items():
+        if name in att and not (d / fn).is_file():
+            tmp = d / f".{fn}.tmp-{uuid.uuid4().hex[:8]}"
+            tmp.write_bytes(att[name][1])
+            os.replace(tmp, d / fn)
 
 
 # -- the sweep -----------------------------------------------------------------------------------
@@ -376,12 +399,25 @@ def read_results(out_dir: str | os.PathLike) -> dict[str, pd.DataFrame]:
     sessions = pd.DataFrame([u["summary"] for u in units])
     updates = pd.concat([pd.read_parquet(Path(u["dir"]) / "updates.parquet") for u in units], ignore_index=True)
     objects = pd.concat([pd.read_parquet(Path(u["dir"]) / "objects.parquet") for u in units], ignore_index=True)
-    return {"sessions": sessions, "updates": updates, "objects": objects}
+    # nodes are per session (method-independent): one copy per session
+    seen, node_parts = set(), []
+    for u in units:
+        sid = u["summary"].get("session")
+        p = Path(u["dir"]) / "nodes.parquet"
+        if sid not in seen and p.is_file():
+            df = pd.read_parquet(p)
+            if len(df):
+                seen.add(sid)
+                node_parts.append(df)
+    nodes = pd.concat(node_parts, ignore_index=True) if node_parts else pd.DataFrame(
+        columns=["session", "scene_id", *NODE_COLUMNS])
+    return {"sessions": sessions, "updates": updates, "objects": objects, "nodes": nodes}
 
 
 AGG_COLUMNS = ("compute_s_mean", "compute_s_median", "compute_s_p95", "compute_hz", "update_rate_hz",
                "latency_ms_p50", "latency_ms_p95", "e_pos_cm", "e_size_cm", "e_ang_deg", "cd", "fscore",
-               "retrieval_acc", "n_missing", "bytes_per_update")
+               "retrieval_acc", "n_missing", "bytes_per_update", "n_false_nodes", "n_missed_perception",
+               "perc_misclass_rate", "perc_drift_final_m", "perc_drift_per_m")
 
 
 def collect_results(out_dir: str | os.PathLike, failed: dict | None = None,

@@ -14,6 +14,13 @@ Default frame sizes (bytes), for a 640 x 480 RGB-D camera at 30 Hz:
 - ``pointcloud``: the depth image back-projected and voxel-downsampled to 20,000 points of
   float32 xyz plus RGB8 padded to 16 bytes (PCL ``PointXYZRGB`` packing), total **320,000**
   (76.8 Mbit/s).
+
+These nominal sizes are what an **oracle** session carries. A **rendered** session
+(``--perception rendered``) carries the byte counts the robot's renderer *measured*: every stream
+frame encoded with a real codec at the perception pipeline's stream resolution and rate
+(:class:`teleop_sim.perception.PerceivedSession` ``stream_frame_bytes`` and
+``stream_frame_times_ns``), passed to :func:`simulate_streams` as ``measured`` (one byte count per
+frame, so the frames are no longer equal-sized).
 """
 
 from __future__ import annotations
@@ -71,13 +78,52 @@ DEFAULT_STREAMS: tuple[StreamSpec, ...] = (
 )
 
 
+@dataclass(frozen=True)
+class MeasuredFrames:
+    """Measured stream frames of a rendered session.
+
+    Attributes:
+        send_times_ns: (F,) int64 send time of each frame, integer nanoseconds (non-decreasing).
+        frame_bytes: stream name -> (F,) int64 encoded bytes of each frame (> 0).
+    """
+
+    send_times_ns: np.ndarray
+    frame_bytes: dict
+
+    def __post_init__(self):
+        t = np.asarray(self.send_times_ns)
+        if t.ndim != 1 or (t.size and (t.dtype.kind not in "iu" or np.any(np.diff(t) < 0) or t[0] < 0)):
+            raise ValueError(f"measured send_times_ns must be a (F,) non-decreasing array of integer ns >= 0, "
+                             f"got shape {t.shape} dtype {t.dtype}")
+        for name, b in self.frame_bytes.items():
+            b = np.asarray(b)
+            if b.shape != t.shape or (b.size and (b.dtype.kind not in "iu" or b.min() <= 0)):
+                raise ValueError(f"measured frame_bytes[{name!r}] must be ({t.size},) integers > 0, got shape "
+                                 f"{b.shape} dtype {b.dtype}" + (f", min {b.min()}" if b.size else ""))
+
+    def rate_hz(self) -> float:
+        """Frames per second (1 / median frame interval); 0 with fewer than two frames."""
+        d = np.diff(np.asarray(self.send_times_ns, dtype=np.int64))
+        return float(1e9 / np.median(d)) if d.size and np.median(d) > 0 else 0.0
+
+
 def simulate_streams(link: Link, duration_ns: int, specs=DEFAULT_STREAMS, seed: int = 0,
-                     start_ns: int = 0) -> dict[str, Delivery]:
-    """Each stream over its own fresh copy of ``link``; stream i's draws use seed ``(seed, i)``."""
+                     start_ns: int = 0, measured: MeasuredFrames | None = None) -> dict[str, Delivery]:
+    """Each stream over its own fresh copy of ``link``; stream i's draws use seed ``(seed, i)``.
+
+    A stream named in ``measured.frame_bytes`` sends its measured frames at their measured times
+    (``duration_ns`` and the spec's size and rate are then not used); any other stream sends
+    equal frames of ``spec.frame_bytes`` at ``spec.rate_hz`` over ``[start, start + duration)``.
+    """
     out = {}
     for i, spec in enumerate(specs):
-        times = spec.frame_times_ns(duration_ns, start_ns)
-        out[spec.name] = link.transmit(times, np.full(times.size, spec.frame_bytes), seed=hash_seed(seed, i + 1))
+        if measured is not None and spec.name in measured.frame_bytes:
+            times = np.asarray(measured.send_times_ns, dtype=np.int64)
+            sizes = np.asarray(measured.frame_bytes[spec.name], dtype=np.int64)
+        else:
+            times = spec.frame_times_ns(duration_ns, start_ns)
+            sizes = np.full(times.size, spec.frame_bytes)
+        out[spec.name] = link.transmit(times, sizes, seed=hash_seed(seed, i + 1))
     return out
 
 

@@ -23,7 +23,7 @@ from pathlib import Path
 from typing import Iterator, NamedTuple
 
 import numpy as np
-from mcap.records import Channel, Chunk, DataEnd, Footer, Header, Message, Metadata, Schema
+from mcap.records import Attachment, Channel, Chunk, DataEnd, Footer, Header, Message, Metadata, Schema
 from mcap.stream_reader import StreamReader, breakup_chunk
 
 from inc3d.graph import IncrementalUpdate, Scene
@@ -31,7 +31,7 @@ from teleop_sim.log import topics
 from teleop_sim.log.errors import LogCorruptError, LogError, LogRecoveryWarning, LogVersionError
 from teleop_sim.log.schemas import decode_scene, decode_update, loads, validate_message
 
-_JSON_KEYS = ("link", "noise", "robot", "streams", "versions")
+_JSON_KEYS = ("link", "noise", "robot", "streams", "versions", "perception")
 
 
 class ReceivedUpdate(NamedTuple):
@@ -81,6 +81,8 @@ class LogReader:
         truncated: True when the file ended before its footer.
         recovered: human-readable notes on what was skipped or recovered.
         messages: every readable message, in file order.
+        attachments: MCAP attachments by name -> ``(media_type, bytes)`` (a rendered session's
+            sample frame, :data:`teleop_sim.log.topics.SAMPLE_ATTACHMENTS`).
     """
 
     def __init__(self, path: str | os.PathLike, validate_schema: bool = False):
@@ -94,6 +96,7 @@ class LogReader:
         self.metadata: dict[str, str] = {}
         self.header: Header | None = None
         self.messages: list[RawMessage] = []
+        self.attachments: dict[str, tuple[str, bytes]] = {}
         self.schemas: dict[str, tuple[str, str]] = {}  # topic -> (schema name, schema encoding)
         self.encodings: dict[str, str] = {}  # topic -> message encoding
         self._read()
@@ -157,6 +160,8 @@ class LogReader:
                 channels[r.id] = r
             elif isinstance(r, Message):
                 pending.append(r)
+            elif isinstance(r, Attachment):
+                self.attachments[r.name] = (r.media_type, bytes(r.data))
             elif isinstance(r, Metadata):
                 if r.name == topics.SESSION_METADATA:
                     self.metadata = dict(r.metadata)
@@ -320,6 +325,29 @@ class LogReader:
             arrays["rate_hz"] = np.array(batches[0].get("rate_hz", 0.0))
             out[name] = arrays
         return out
+
+    def perception_nodes(self) -> list[dict]:
+        """Per-node perception diagnostics (``teleop_sim.NodeDiagnostic`` dicts) in emission order;
+        empty for an oracle or version-1 log."""
+        out = [d for m in self.iter_raw(topics.PERCEPTION_NODES) if (d := self._decode_json(m)) is not None]
+        return sorted(out, key=lambda d: (d.get("emit_time_ns", 0), d.get("node_id", 0)))
+
+    def perception_frames(self) -> dict[str, np.ndarray]:
+        """The robot's processed frames: ``index`` (F,) int64, ``time_ns`` (F,) int64, ``true_pose``
+        and ``est_pose`` (F, 3) float64 (x, y m, yaw rad), ``skipped`` (F,) object (None or the
+        reason); every array empty for an oracle or version-1 log."""
+        batches = [d for m in self.iter_raw(topics.PERCEPTION_FRAMES) if (d := self._decode_json(m)) is not None]
+        batches.sort(key=lambda d: d.get("first_frame", 0))
+        try:
+            return {"index": np.array([v for b in batches for v in b["index"]], dtype=np.int64),
+                    "time_ns": np.array([v for b in batches for v in b["time_ns"]], dtype=np.int64),
+                    "true_pose": np.array([v for b in batches for v in b["true_pose"]], dtype=np.float64).reshape(-1, 3),
+                    "est_pose": np.array([v for b in batches for v in b["est_pose"]], dtype=np.float64).reshape(-1, 3),
+                    "skipped": np.array([v for b in batches for v in b["skipped"]], dtype=object)}
+        except (KeyError, TypeError, ValueError) as e:
+            self._problem(f"malformed perception frames: {type(e).__name__}: {e}")
+            return {"index": np.zeros(0, np.int64), "time_ns": np.zeros(0, np.int64),
+                    "true_pose": np.zeros((0, 3)), "est_pose": np.zeros((0, 3)), "skipped": np.zeros(0, object)}
 
     def time_range_ns(self) -> tuple[int, int]:
         """(first, last) log_time over all messages, integer nanoseconds."""

@@ -134,6 +134,48 @@ SCHEMAS: dict[str, dict] = {
         "required": ["stream", "rate_hz", "first_frame", "frame_bytes", "wire_bytes", "packets",
                      "send_time_ns", "arrival_time_ns", "lost"],
     },
+    "teleop_sim.NodeDiagnostic": {
+        "$schema": _DRAFT,
+        "title": "teleop_sim.NodeDiagnostic",
+        "description": ("Simulator-side diagnostics of one node the robot emitted (never sent to the operator): "
+                        "where it came from and how well it was seen when it was emitted."),
+        "type": "object",
+        "properties": {
+            "node_id": {"type": "integer", "description": "the id the robot sent (its own numbering)"},
+            "true_id": {"type": ["integer", "null"],
+                        "description": "ground-truth object id it came from; null = false positive"},
+            "true_class": {"type": ["string", "null"]},
+            "est_class": {"type": "string", "description": "the class the robot sent"},
+            "visible_fraction": {"type": "number", "minimum": 0, "maximum": 1,
+                                 "description": "fraction of the true object visible at emission time"},
+            "frames_seen": {"type": "integer", "minimum": 0},
+            "n_points": {"type": "integer", "minimum": 0, "description": "fused points at emission"},
+            "emit_frame": {"type": "integer", "minimum": 0, "description": "camera frame index of emission"},
+            "emit_time_ns": _NS,
+            "est_box": {**_BOX, "description": "the robot's estimate as emitted (robot's world frame)"},
+            "step": {"type": ["integer", "null"], "minimum": 0,
+                     "description": "the update step that carried the node (null if not sent)"},
+        },
+        "required": ["node_id", "true_id", "true_class", "est_class", "visible_fraction", "frames_seen",
+                     "n_points", "emit_frame", "emit_time_ns"],
+    },
+    "teleop_sim.PerceptionFrames": {
+        "$schema": _DRAFT,
+        "title": "teleop_sim.PerceptionFrames",
+        "description": ("A batch of the robot's processed camera frames: true and estimated pose (odometry "
+                        "drift) and why a frame was skipped. Arrays are per frame."),
+        "type": "object",
+        "properties": {
+            "first_frame": {"type": "integer", "minimum": 0},
+            "index": {"type": "array", "items": {"type": "integer"}},
+            "time_ns": {"type": "array", "items": _NS},
+            "true_pose": {"type": "array", "items": _VEC3, "description": "x, y (m), yaw (rad)"},
+            "est_pose": {"type": "array", "items": _VEC3, "description": "x, y (m), yaw (rad)"},
+            "skipped": {"type": "array", "items": {"type": ["string", "null"]},
+                        "description": "null = processed, else the reason it was skipped"},
+        },
+        "required": ["first_frame", "index", "time_ns", "true_pose", "est_pose", "skipped"],
+    },
 }
 
 

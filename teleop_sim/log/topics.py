@@ -11,10 +11,12 @@ from __future__ import annotations
 
 #: Name of the log format (stored in the session metadata under ``format``).
 FORMAT_NAME = "teleop-inc3d-session"
-#: Version of the log format this build writes and reads.
-FORMAT_VERSION = 1
+#: Version of the log format this build writes. 2 added the perception channels
+#: (:data:`PERCEPTION_NODES`, :data:`PERCEPTION_FRAMES`), the ``perception`` metadata key and the
+#: sample-frame attachments; a version-1 log (none of these) still reads, as an oracle session.
+FORMAT_VERSION = 2
 #: Versions this build can read.
-SUPPORTED_VERSIONS: tuple[int, ...] = (1,)
+SUPPORTED_VERSIONS: tuple[int, ...] = (1, 2)
 #: MCAP header profile.
 PROFILE = "teleop-inc3d"
 
@@ -28,6 +30,13 @@ GROUND_TRUTH = "/world/ground_truth"
 #: Comparison streams (raw RGB-D, compressed RGB-D, point cloud) on a copy of the same link,
 #: in batches of frames.
 STREAM_FRAMES = "/link/streams"
+#: Simulator-side perception diagnostics, one message per emitted node (never sent to the
+#: operator): the true object it came from (or none), true and estimated class, visible fraction,
+#: frames seen, and the robot's estimate as emitted. publish_time = log_time = emission time.
+PERCEPTION_NODES = "/perception/nodes"
+#: Per processed camera frame: true and estimated robot pose (odometry drift) and skip reason,
+#: in batches of frames.
+PERCEPTION_FRAMES = "/perception/frames"
 
 #: Topic -> schema name (schema_encoding ``jsonschema``, message_encoding ``json``).
 SCHEMA_NAMES: dict[str, str] = {
@@ -35,6 +44,8 @@ SCHEMA_NAMES: dict[str, str] = {
     LINK_STATS: "teleop_sim.LinkStats",
     GROUND_TRUTH: "teleop_sim.GroundTruth",
     STREAM_FRAMES: "teleop_sim.StreamFrames",
+    PERCEPTION_NODES: "teleop_sim.NodeDiagnostic",
+    PERCEPTION_FRAMES: "teleop_sim.PerceptionFrames",
 }
 TOPICS: tuple[str, ...] = tuple(SCHEMA_NAMES)
 
@@ -56,4 +67,15 @@ METADATA_KEYS: tuple[str, ...] = (
     "robot",           # JSON: RobotConfig
     "streams",         # JSON: list of StreamSpec
     "versions",        # JSON: package versions
+    "perception",      # JSON: {"mode": "rendered"|"oracle", "config": PerceptionConfig or null} (v2)
 )
+
+#: Perception modes of a session (``perception`` metadata ``mode``); a log without the key
+#: (version 1) is an ``oracle`` session.
+PERCEPTION_MODES: tuple[str, ...] = ("rendered", "oracle")
+
+#: MCAP attachments of a rendered session: one sample camera frame (v2).
+SAMPLE_COLOUR_ATTACHMENT = "sample_frame/colour.png"  # RGB8 PNG
+SAMPLE_DEPTH_ATTACHMENT = "sample_frame/depth.png"  # 16-bit greyscale PNG, millimetres, 0 = invalid
+SAMPLE_INSTANCE_ATTACHMENT = "sample_frame/instance.png"  # 16-bit greyscale PNG, object id + 1, 0 = none
+SAMPLE_ATTACHMENTS: tuple[str, ...] = (SAMPLE_COLOUR_ATTACHMENT, SAMPLE_DEPTH_ATTACHMENT, SAMPLE_INSTANCE_ATTACHMENT)

@@ -167,6 +167,26 @@ class SessionWriter:
                                sequence=int(sequence) & 0xFFFFFFFF)
         self.message_count += 1
 
+    def write_attachment(self, name: str, data: bytes, media_type: str, log_time_ns: int = 0) -> None:
+        """Write an MCAP attachment (e.g. a sample camera frame as PNG).
+
+        Args:
+            name: attachment name (see :data:`teleop_sim.log.topics.SAMPLE_ATTACHMENTS`).
+            data: the file's bytes.
+            media_type: MIME type (``image/png``).
+            log_time_ns: integer nanosecond timestamp the attachment belongs to; also its create time
+                (no wall-clock time in the file: same inputs, same bytes).
+        """
+        self._check_open()
+        if not isinstance(name, str) or not name:
+            raise LogUsageError(f"attachment name must be a non-empty string, got {name!r}")
+        if not isinstance(data, (bytes, bytearray)):
+            raise LogUsageError(f"attachment {name!r}: data must be bytes, got {type(data).__name__}")
+        if log_time_ns < 0:
+            raise LogUsageError(f"attachment {name!r}: log_time must be >= 0 ns, got {log_time_ns}")
+        self._mcap.add_attachment(create_time=int(log_time_ns), log_time=int(log_time_ns), name=name,
+                                  media_type=media_type, data=bytes(data))
+
     def close(self) -> Path:
         """Finish the file (summary, footer), flush it to disk and rename it onto the final name."""
         self._check_open()
