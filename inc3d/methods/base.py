@@ -17,7 +17,31 @@ from inc3d.graph import IncrementalUpdate, PlacedObject
 
 
 class Generator(abc.ABC):
-    """A method that turns a stream of incremental scene-graph updates into placed 3D objects."""
+    """A method that turns a stream of incremental scene-graph updates into placed 3D objects.
+
+    This is the one contract every method meets, built-in or plug-in (docs/methods.md):
+
+    - ``reset(scene_id)`` forgets everything; the evaluator calls it before each session (and
+      after one untimed warm-up ``apply`` of the session's first update).
+    - ``apply(update)`` receives one :class:`inc3d.graph.IncrementalUpdate` as the operator
+      received it, in arrival order: ``new_objects`` (:class:`inc3d.graph.SceneObject`: scene-unique
+      ``id``, fine SG-FRONT ``cls``, the robot's estimated :class:`inc3d.graph.Box`, optional
+      ``shape_feature`` (D,) float32 and ``asset_id``) and ``new_relations``
+      (:class:`inc3d.graph.Relation`, predicate 0-based in :data:`inc3d.vocab.PREDICATES`; one end
+      may be an object of an earlier update). Objects of updates lost on the link never arrive.
+      It returns the :class:`inc3d.graph.PlacedObject` s it placed or re-placed now (an empty list
+      is fine); each has the update's object ``id``, a ``cls``, a ``box`` and an ``asset_id`` of the
+      evaluator's :class:`inc3d.assets.AssetDatabase` (or None: a unit box is scored), and the
+      ``transform`` (4, 4) that maps the asset's unit-box mesh into the world (default: the box's).
+      It is timed: the wall time of ``apply`` plus placing the returned meshes is the update's
+      ``compute_ns``; the evaluator calls it only for updates with new objects or relations.
+    - ``scene()`` returns every object placed so far, ``{id: PlacedObject}``; after the last
+      update it is the reconstruction that the per-object accuracy is computed on.
+
+    Frame and units: ROS REP-103 (x forward, y left, z up; floor z = 0), metres, yaw in radians
+    about +z, a box is its centre and full size along the object's own x/y/z. ``apply`` must not
+    modify the update it receives.
+    """
 
     #: registry name of the method
     name: str = "generator"

@@ -31,7 +31,9 @@ def register(subparsers) -> None:
     p = subparsers.add_parser("evaluate", help="play logs through methods; write per-update/session results",
                               description=__doc__.splitlines()[0])
     p.add_argument("logs", nargs="+", help="MCAP session logs, or directories of them")
-    p.add_argument("--methods", default=",".join(DEFAULT_METHODS), help="comma-separated method names")
+    p.add_argument("--methods", default=",".join(DEFAULT_METHODS),
+                   help="comma-separated method names: built-in, installed plug-in (entry point group "
+                        "inc3d.methods) or module:factory")
     p.add_argument("--out", required=True, help="results directory (resumable)")
     p.add_argument("--noise", action="append", default=None,
                    help="'none' or KIND:RATE (repeatable), e.g. missing_node:0.1")
@@ -58,11 +60,10 @@ def config_from_args(args) -> SweepConfig:
         if not any(n.label == "none" for n in noises):
             noises.insert(0, NoiseConfig(seed=args.noise_seed))
     methods = [m.strip() for m in args.methods.split(",") if m.strip()]
-    from inc3d.methods import METHODS
+    from inc3d.methods.plugins import check_method
 
-    unknown = [m for m in methods if m not in METHODS]
-    if unknown:  # fail before any log is read, not once per unit
-        raise ValueError(f"unknown method(s) {', '.join(map(repr, unknown))}; expected some of: {', '.join(METHODS)}")
+    for m in methods:  # fail before any log is read, not once per unit (plug-ins: import errors too)
+        check_method(m)
     return SweepConfig(expand_logs(args.logs), methods, args.out, noises,
                        EvalConfig(pacing=args.pacing, n_points=args.points, seed=args.seed),
                        args.assets, args.checkpoints, args.workers, args.scheduler, args.foxglove,

@@ -52,12 +52,15 @@ def default_method_factory(name: str, *, assets: AssetDatabase, checkpoint_dir: 
     """Build a generator through :func:`inc3d.methods.make_method`.
 
     A trained method uses ``{name}-{category}.pt``; when that checkpoint is absent and
-    ``{name}-all.pt`` exists, the all-categories model is used instead.
+    ``{name}-all.pt`` exists, the all-categories model is used instead. A name that is not
+    built in is a plug-in (``module:factory`` or an ``inc3d.methods`` entry point), built by
+    :func:`inc3d.methods.plugins.build_plugin`.
     """
     from inc3d.methods import METHODS, checkpoint_path, make_method
 
     if name not in METHODS:
-        raise EvaluationError(f"unknown method {name!r}; expected one of: {', '.join(METHODS)}")
+        from inc3d.methods.plugins import build_plugin
+        return build_plugin(name, assets=assets, checkpoint_dir=checkpoint_dir, category=category)
     if METHODS[name].trainable and category != "all" \
             and not checkpoint_path(checkpoint_dir, name, category).is_file() \
             and checkpoint_path(checkpoint_dir, name, "all").is_file():
