@@ -50,8 +50,9 @@ def naive_mahimahi(trace_ms, send_ns, packet_sizes):
 
 
 def _sizes(link, payload):
+    """Bytes mahimahi charges per packet: the IP packet plus the 4-byte TUN header."""
     k, _ = link.packetise(payload)
-    return [link._packet_sizes(int(n), int(kk)).tolist() for n, kk in zip(payload, k)]
+    return [(link._packet_sizes(int(n), int(kk)) + 4).tolist() for n, kk in zip(payload, k)]
 
 
 @pytest.mark.parametrize("seed", [0, 1, 2])
@@ -214,7 +215,7 @@ def test_trace_lookup_and_parsing(tmp_path, monkeypatch):
         resolve_trace("tmobile-lte-up")
     bad = tmp_path / "bad.up"
     for text, msg in (("3\n2\n", "non-decreasing"), ("0\n0\n", "nonzero amount of time"),
-                      ("1\n\n2\n", "invalid empty line"), ("a\n", "one integer millisecond")):
+                      ("1\n\n2\n", "invalid empty line"), ("a\n", r"bad.up:1: expected a non-negative integer millisecond")):
         bad.write_text(text)
         with pytest.raises(TraceError, match=msg):
             load_trace(str(bad))

@@ -14,6 +14,8 @@ Pipeline, per message of N payload bytes sent at time t (ns):
    ``DroppingPacketQueue``) are dropped on arrival.
 3. **Bottleneck.** A FIFO server (:mod:`teleop_sim.link.servers`): none (``ideal``), a rate
    (``netem``) or a mahimahi trace (``trace``). A message departs when its last packet does.
+   The trace bottleneck (and a byte-limited queue in front of it) charges each packet its wire
+   bytes plus mahimahi's 4-byte TUN header (``Server.packet_overhead_bytes``).
 4. **Loss.** Packets that left the bottleneck are lost on the air by the loss process
    (:mod:`teleop_sim.link.loss`), in transmission order; a lost packet used link capacity.
 5. **Transport.** ``unreliable``: a message with a lost or dropped packet is lost (the operator
@@ -187,7 +189,7 @@ class Link:
     def _vectorised(self, send, payload, k, wire, loss) -> Delivery:
         n = send.size
         srv = self.server
-        depart = srv.depart_ns(lindley_clock(srv, send, wire))
+        depart = srv.depart_ns(lindley_clock(srv, send, wire + k * srv.packet_overhead_bytes))
         lost_pk = loss.draw(int(k.sum()))
         if n:
             offsets = np.concatenate([[0], np.cumsum(k)[:-1]])
@@ -217,8 +219,8 @@ class Link:
         finite = c.queue == "droptail"
         while heap:
             t, _, i, rnd, sizes = heapq.heappop(heap)
-            if sizes is None:
-                sizes = self._packet_sizes(int(payload[i]), int(k[i]))
+            if sizes is None:  # bottleneck bytes of each packet: wire bytes + the server's overhead
+                sizes = self._packet_sizes(int(payload[i]), int(k[i])) + srv.packet_overhead_bytes
             pos = srv.start(np.array([t]))[0]
             accepted = np.ones(sizes.size, dtype=bool)
             if finite:
@@ -291,7 +293,10 @@ class Link:
 
 
 def lindley_clock(server: Server, send_ns: np.ndarray, wire_bytes: np.ndarray) -> np.ndarray:
-    """Service-clock end of each message on an initially empty FIFO (vectorised)."""
+    """Service-clock end of each message on an initially empty FIFO (vectorised).
+
+    ``wire_bytes`` are the bytes the server charges per message (wire bytes plus
+    ``packets * server.packet_overhead_bytes``)."""
     from teleop_sim.link.servers import lindley
 
     return lindley(server.start(send_ns), server.cost(wire_bytes))

@@ -14,20 +14,26 @@ Servers:
 - :class:`RateServer`: a constant rate (netem ``rate``); clock = float nanoseconds.
 - :class:`TraceServer`: a mahimahi delivery trace; clock = integer bytes of delivery capacity.
   Opportunity ``j`` (global index over the repeating trace) serves bytes
-  ``[1504 j, 1504 (j + 1))``. This is exactly mahimahi's ``LinkQueue::rationalize``: each
-  opportunity grants 1504 bytes; a packet is served byte-wise from the head of the queue; the
-  surplus of an opportunity passes to the next queued packet, and is wasted when the queue is
-  empty; a packet enqueued at time t can only use opportunities strictly after t. A burst of
-  wire bytes W enqueued on an empty queue therefore leaves at the ``ceil(W / 1504)``-th
-  opportunity after its enqueue time; on a busy queue it continues from the byte where the
-  previous burst ended.
+  ``[1504 j, 1504 (j + 1))``. This is mahimahi's ``LinkQueue::rationalize``
+  (``src/frontend/link_queue.cc``): each opportunity grants ``PACKET_SIZE`` = 1504 bytes; the
+  head packet of the queue is served byte-wise (``amount_to_send = min(bytes_left_in_this_delivery,
+  packet_in_transit_bytes_left_)``), so a packet may span several opportunities and leaves at
+  the one that serves its last byte; the surplus of an opportunity passes to the next queued
+  packet, and is wasted when the queue is empty (``if packet_queue_->empty() break``); a packet
+  enqueued at time t can only use opportunities strictly after t (``read_packet`` calls
+  ``rationalize(now)`` before it enqueues). The bytes charged per packet are
+  ``contents.size()``: the IP packet plus the 4-byte TUN header
+  (:data:`~teleop_sim.link.traces.TUN_HEADER_BYTES`, this server's
+  :attr:`~Server.packet_overhead_bytes`). A burst of k packets and W wire (IP) bytes enqueued on
+  an empty queue therefore leaves at the ``ceil((W + 4 k) / 1504)``-th opportunity after its
+  enqueue time; on a busy queue it continues from the byte where the previous burst ended.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from teleop_sim.link.traces import OPPORTUNITY_BYTES, Trace
+from teleop_sim.link.traces import OPPORTUNITY_BYTES, TUN_HEADER_BYTES, Trace
 
 
 def lindley(a: np.ndarray, w: np.ndarray) -> np.ndarray:
@@ -48,6 +54,10 @@ def lindley(a: np.ndarray, w: np.ndarray) -> np.ndarray:
 
 class Server:
     """Interface of a bottleneck server (see the module docstring)."""
+
+    #: Bytes the bottleneck charges per packet on top of its wire (IP) bytes; the link adds them
+    #: to every packet before :meth:`cost` and before a byte-limited queue counts it.
+    packet_overhead_bytes: int = 0
 
     def start(self, t_ns: np.ndarray) -> np.ndarray:
         raise NotImplementedError
@@ -112,6 +122,8 @@ class TraceServer(Server):
         trace: the parsed trace.
         offset_ms: session time 0 corresponds to this trace time (ms, >= 0).
     """
+
+    packet_overhead_bytes = TUN_HEADER_BYTES
 
     def __init__(self, trace: Trace, offset_ms: int = 0):
         self.trace = trace

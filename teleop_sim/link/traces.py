@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import functools
 import os
+import re
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -22,6 +23,12 @@ import numpy as np
 #: Bytes one delivery opportunity can carry: mahimahi's ``PACKET_SIZE`` (1504, the maximum TUN
 #: payload: a 1500-byte IP packet plus the 4-byte TUN packet-information header).
 OPPORTUNITY_BYTES = 1504
+
+#: Bytes mahimahi counts per packet on top of the IP packet: the TUN device is opened without
+#: ``IFF_NO_PI``, so every packet read from it starts with the 4-byte packet-information header
+#: (flags, protocol), and ``LinkQueue`` charges ``contents.size()`` (IP packet + 4) against the
+#: opportunities (and the drop-tail queue counts the same bytes).
+TUN_HEADER_BYTES = 4
 
 #: Trace names -> path relative to the traces directory.
 TRACE_NAMES: dict[str, str] = {
@@ -58,10 +65,16 @@ def default_traces_dir() -> Path:
 
 
 def resolve_trace(name_or_path: str | os.PathLike, traces_dir: str | os.PathLike | None = None) -> Path:
-    """Path of a trace given by name (see :data:`TRACE_NAMES`) or by file path."""
+    """Path of a trace given by name (see :data:`TRACE_NAMES`) or by file path.
+
+    Raises :class:`TraceError` naming what was asked for: an unknown name, a name whose file is
+    missing, or a path that is a directory.
+    """
     p = Path(name_or_path)
     if p.is_file():
         return p
+    if p.is_dir():
+        raise TraceError(f"trace {str(name_or_path)!r} is a directory, expected a mahimahi trace file")
     base = Path(traces_dir) if traces_dir is not None else default_traces_dir()
     key = str(name_or_path)
     if key in TRACE_NAMES:
@@ -117,37 +130,85 @@ class Trace:
         return q * len(self.opportunities_ms) + r
 
 
+#: Largest timestamp accepted, ms: times are int64 nanoseconds, and a session may run several
+#: periods past the trace's end, so timestamps are kept below 2**62 ns (about 146 years).
+MAX_TIMESTAMP_MS = (1 << 62) // 1_000_000
+
+_DIGITS = re.compile(r"[0-9]+")
+
+
 def parse_trace(text: str, source: str = "<trace>") -> np.ndarray:
-    """Parse mahimahi trace text into (n,) int64 milliseconds, with mahimahi's checks."""
+    """Parse mahimahi trace text into (n,) int64 milliseconds, with mahimahi's checks.
+
+    Every line must be a non-negative decimal integer (digits only, no sign, no blank; a
+    trailing ``\r`` of a CRLF file is accepted); timestamps are non-decreasing, at most
+    :data:`MAX_TIMESTAMP_MS`, and the last one is > 0. A violation raises :class:`TraceError`
+    naming ``source`` and the 1-based line number, e.g. ``a.up:3: timestamp 7 is smaller than the
+    previous one (9): timestamps must be non-decreasing``.
+    """
     lines = text.split("\n")
     if lines and lines[-1] == "":
         lines = lines[:-1]
-    if any(not ln.strip() for ln in lines):
-        raise TraceError(f"{source}: invalid empty line")
+    if not lines:
+        raise TraceError(f"{source}: empty trace: no valid timestamps found (expected one integer millisecond per line)")
+    values = []
+    prev = 0
+    for n, raw in enumerate(lines, start=1):
+        line = raw[:-1] if raw.endswith("\r") else raw
+        if not line.strip():
+            raise TraceError(f"{source}:{n}: invalid empty line (expected one integer millisecond per line)")
+        if not _DIGITS.fullmatch(line):
+            shown = line if len(line) <= 40 else line[:40] + "..."
+            raise TraceError(f"{source}:{n}: expected a non-negative integer millisecond, got {shown!r}")
+        v = int(line)
+        if v > MAX_TIMESTAMP_MS:
+            raise TraceError(f"{source}:{n}: timestamp {v} ms is larger than the maximum {MAX_TIMESTAMP_MS} ms")
+        if v < prev:
+            raise TraceError(f"{source}:{n}: timestamp {v} is smaller than the previous one ({prev}): "
+                             "timestamps must be non-decreasing")
+        values.append(v)
+        prev = v
+    if values[-1] == 0:
+        raise TraceError(f"{source}:{len(values)}: last timestamp is 0: the trace must last for a nonzero "
+                         "amount of time")
+    return np.array(values, dtype=np.int64)
+
+
+def read_trace_file(path: str | os.PathLike) -> np.ndarray:
+    """Read and parse a trace file; unreadable or non-UTF-8 files raise :class:`TraceError`."""
     try:
-        ms = np.array([int(ln) for ln in lines], dtype=np.int64)
-    except ValueError as e:
-        raise TraceError(f"{source}: expected one integer millisecond per line ({e})") from None
-    if ms.size == 0:
-        raise TraceError(f"{source}: no valid timestamps found")
-    if np.any(ms < 0) or np.any(np.diff(ms) < 0):
-        raise TraceError(f"{source}: timestamps must be non-negative and non-decreasing")
-    if ms[-1] == 0:
-        raise TraceError(f"{source}: trace must last for a nonzero amount of time")
-    return ms
+        data = Path(path).read_bytes()
+    except IsADirectoryError:
+        raise TraceError(f"trace {str(path)!r} is a directory, expected a mahimahi trace file") from None
+    except OSError as e:
+        raise TraceError(f"cannot read trace file {path}: {e.strerror or e}") from None
+    try:
+        text = data.decode("utf-8")
+    except UnicodeDecodeError as e:
+        line = data.count(b"\n", 0, e.start) + 1
+        raise TraceError(f"{path}:{line}: not a text trace (byte 0x{data[e.start]:02x} at offset {e.start} is not "
+                         "UTF-8); expected one integer millisecond per line") from None
+    if "\x00" in text:
+        line = text.count("\n", 0, text.index("\x00")) + 1
+        raise TraceError(f"{path}:{line}: not a text trace (NUL byte); expected one integer millisecond per line")
+    return parse_trace(text, source=str(path))
 
 
 @functools.lru_cache(maxsize=32)
-def _load_cached(path: str, mtime_ns: int) -> np.ndarray:
-    ms = parse_trace(Path(path).read_text(), source=path)
+def _load_cached(path: str, mtime_ns: int, size: int) -> np.ndarray:
+    ms = read_trace_file(path)
     ms.setflags(write=False)
     return ms
 
 
 def load_trace(name_or_path: str | os.PathLike, traces_dir: str | os.PathLike | None = None) -> Trace:
-    """Find and parse a trace (cached per file)."""
+    """Find and parse a trace (cached per file, modification time and size)."""
     path = resolve_trace(name_or_path, traces_dir)
-    ms = _load_cached(str(path), path.stat().st_mtime_ns)
+    try:
+        st = path.stat()
+    except OSError as e:
+        raise TraceError(f"cannot read trace file {path}: {e.strerror or e}") from None
+    ms = _load_cached(str(path), st.st_mtime_ns, st.st_size)
     return Trace(str(name_or_path), str(path), ms, int(ms[-1]))
 
 
