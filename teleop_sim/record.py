@@ -36,7 +36,7 @@ import numpy as np
 
 from inc3d.graph import Scene
 from teleop_sim.link import DEFAULT_STREAMS, LinkConfig, StreamSpec, make_link, simulate_streams
-from teleop_sim.link.config import MODELS
+from teleop_sim.link.config import MODELS, unused_fields_of
 from teleop_sim.log import topics
 from teleop_sim.log.schemas import dumps, encode_scene, encode_updates
 from teleop_sim.log.writer import SessionWriter
@@ -248,8 +248,39 @@ def _build(cls, args, extra: dict | None = None):
     return cls(**{**values, **(extra or {})})
 
 
+def _cli_condition(text: str) -> str:
+    """``model='netem' or model='trace'`` -> ``--link netem or --link trace`` (option spelling)."""
+    def flag(m):
+        name = "link" if m.group(1) == "model" else m.group(1).replace("_", "-")
+        return f"--{name} {m.group(3)}"
+    text = re.sub(r"(\w+)=('?)([^',]*)\2", flag, text)
+    return re.sub(r"\b(jitter_ms)\b", "--jitter-ms", text)
+
+
+def _given(cls, args) -> list[str]:
+    """Fields of ``cls`` whose options the user gave (argparse defaults are None)."""
+    return [f.name for f in fields(cls) if getattr(args, f.name, None) is not None]
+
+
 def config_from_args(args) -> SessionConfig:
-    """A :class:`SessionConfig` from parsed ``record`` arguments (raises ValueError on bad values)."""
+    """A :class:`SessionConfig` from parsed ``record`` arguments (raises ValueError on bad values).
+
+    An option given on the command line that the chosen link does not use is refused, even when
+    its value equals the default (``--trace`` with ``--link netem``, ``--ge-p`` without
+    ``--loss gilbert``); so are perception-noise options together with ``--no-noise``.
+    """
+    given = _given(LinkConfig, args)
+    defaults = {f.name: f.default for f in fields(LinkConfig)}
+    unused = unused_fields_of(defaults | {n: getattr(args, n) for n in given} | {"model": args.link})
+    for name in given:
+        if name in unused:
+            have, need = unused[name]
+            raise ValueError(f"--{name.replace('_', '-')} does not apply to this link: it needs "
+                             f"{_cli_condition(need)} (got {_cli_condition(have)})")
+    noise_given = _given(PerceptionNoise, args)
+    if args.no_noise and noise_given:
+        raise ValueError(f"--no-noise makes every noise sigma 0; it cannot be combined with "
+                         f"{', '.join('--' + n.replace('_', '-') for n in noise_given)}")
     link = _build(LinkConfig, args, {"model": args.link})
     noise = PerceptionNoise.none() if args.no_noise else _build(PerceptionNoise, args)
     robot = _build(RobotConfig, args)

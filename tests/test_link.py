@@ -155,10 +155,10 @@ def test_gilbert_elliott_loss_is_bursty_with_stationary_rate():
 
 
 def test_reliable_loss_recovers_every_message_with_larger_delay():
-    cfg = dict(rate_mbps=10, delay_ms=20, loss="bernoulli", loss_rate=0.2, rto_ms=100)
+    cfg = dict(rate_mbps=10, delay_ms=20, loss="bernoulli", loss_rate=0.2)
     send = np.arange(200) * 20_000_000
     u = make_link("netem", **cfg).transmit(send, np.full(200, 3000), seed=1)
-    r = make_link("netem", transport="reliable", **cfg).transmit(send, np.full(200, 3000), seed=1)
+    r = make_link("netem", transport="reliable", rto_ms=100, **cfg).transmit(send, np.full(200, 3000), seed=1)
     assert u.lost.sum() > 50 and not r.lost.any()
     assert r.retransmissions.sum() > 0
     assert np.median(r.delay_ns[r.retransmissions > 0]) > 100_000_000 + 20_000_000

@@ -33,7 +33,11 @@ from __future__ import annotations
 
 import numpy as np
 
+from teleop_sim.link.config import LinkTimeOverflowError
 from teleop_sim.link.traces import OPPORTUNITY_BYTES, TUN_HEADER_BYTES, Trace
+
+#: Departure times must stay below this many ns (2**62: room for the delay and jitter after them).
+MAX_TIME_NS = 1 << 62
 
 
 def lindley(a: np.ndarray, w: np.ndarray) -> np.ndarray:
@@ -109,7 +113,12 @@ class RateServer(Server):
         return np.asarray(wire_bytes, dtype=np.float64) * self._ns_per_byte
 
     def depart_ns(self, clock):
-        return np.ceil(np.asarray(clock, dtype=np.float64) - 1e-6).astype(np.int64)
+        clock = np.asarray(clock, dtype=np.float64)
+        if clock.size and not float(clock.max()) < MAX_TIME_NS:
+            raise LinkTimeOverflowError(f"at {self.rate_bps / 1e6:g} Mbit/s the stream's departures reach "
+                                        f"{float(clock.max()):.3g} ns, beyond the int64 nanosecond limit "
+                                        f"{MAX_TIME_NS:.3g} ns; use a higher rate or less data")
+        return np.ceil(clock - 1e-6).astype(np.int64)
 
     def clock_to_bytes(self, clock_span):
         return float(clock_span) / self._ns_per_byte
@@ -138,6 +147,12 @@ class TraceServer(Server):
 
     def depart_ns(self, clock):
         clock = np.asarray(clock, dtype=np.int64)
+        if clock.size:
+            last = (int(clock.max()) - 1) // OPPORTUNITY_BYTES // len(self.trace.opportunities_ms) + 1
+            if last * self.trace.period_ms * 1_000_000 >= MAX_TIME_NS:
+                raise LinkTimeOverflowError(f"trace {self.trace.name!r}: the stream needs {last} periods of "
+                                            f"{self.trace.period_ms} ms, beyond the int64 nanosecond limit "
+                                            f"{MAX_TIME_NS:.3g} ns; use a faster trace or less data")
         return self.trace.opportunity_time_ns((clock - 1) // OPPORTUNITY_BYTES) - self.offset_ns
 
     def clock_to_bytes(self, clock_span):
