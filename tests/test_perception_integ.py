@@ -244,3 +244,59 @@ def test_version_1_log_still_reads_as_oracle(tmp_path):
         s = load_session(tmp_path / "v1.mcap")
     assert s.config["format_version"] == 1 and s.perception_mode == "oracle"
     assert s.perception["diagnostics"] == [] and s.pairing().identity
+
+
+# -- the report --------------------------------------------------------------------------------------
+def test_report_has_a_perception_section_from_the_results(tmp_path):
+    from teleop_sim.evaluate import EvalConfig, SweepConfig, read_results, run_sweep
+    from teleop_sim.log.perception import encode_sample_frame
+    from teleop_sim.report import build_report
+    from teleop_sim.report.perception import counts_table, visibility_table
+    from test_evaluate import _session
+
+    rendered = _rendered_session()
+    sample = fake_perception.perceive_session(_room(), None).sample_frame
+    rendered.perception["attachments"] = {k: ("image/png", v) for k, v in encode_sample_frame(sample).items()}
+    rendered.config["streams"] = [{"name": "rgbd_raw", "frame_bytes": 9000, "rate_hz": 10.0,
+                                   "frame_bytes_source": "measured"}]
+    rendered.streams = {"rgbd_raw": {"bytes_per_msg": 9000.0, "wire_bytes_per_msg": 9200.0, "rate_hz": 10.0,
+                                     "frames": 4, "lost": 0, "offered_kbps": 700.0, "latencies_ns": [MS, 2 * MS]}}
+    oracle = _session(sid="o0")
+    oracle.config["link"] = "other"
+    out = tmp_path / "results"
+    assets_dir = str(ASSETS.save(tmp_path / "assets"))
+    factory = lambda name, **kw: Passthrough(kw["assets"])  # noqa: E731
+    run_sweep(SweepConfig([rendered, oracle], ["passthrough", "incremental3d"], out, eval=EvalConfig(n_points=50),
+                          workers=0, method_factory=factory, assets_dir=assets_dir))
+    t = read_results(out)
+    assert len(t["nodes"]) == 6 and set(t["nodes"]["session"]) == {"r0"}  # one copy per session
+    vt = visibility_table(t["nodes"]).set_index("visible fraction")
+    # matched nodes: visible 0.9 / 0.4 / 0.2 / 1.0 -> bins [0.75, 1] x2, [0.25, 0.5) x1, [0, 0.25) x1
+    assert vt["nodes"].tolist() == [1, 1, 0, 2, 4]
+    assert vt.loc["[0.00, 0.25)", "misclassified %"] == 100.0 and vt.loc["all", "misclassified %"] == 25.0
+    ct = counts_table(t["sessions"], t["nodes"]).iloc[0]
+    assert (ct["GT objects"], ct["nodes emitted"], ct["matched"], ct["false positives"], ct["duplicates"],
+            ct["missed"]) == (5, 6, 4, 1, 1, 1)
+    assert ct["drift final cm"] == pytest.approx(50.0) and ct["drift cm/m"] == pytest.approx(50.0 / 7.0)
+    readme = build_report(out, "perc", tmp_path / "reports")
+    text = readme.read_text()
+    assert "| ideal | raw RGB-D 10 Hz (measured) | 9000.0 |" in text
+    assert "## Perception (the robot side)" in text and "trained on sequences of the **oracle** robot" in text
+    assert "1 sessions recorded with `--perception rendered` (of 2)" in text
+    for fn in ("perception_errors.png", "perception_colour.png", "perception_depth.png"):
+        assert f"]({fn})" in text and (readme.parent / fn).stat().st_size > 50
+    assert (readme.parent / "perception_colour.png").read_bytes() == \
+        rendered.perception["attachments"][topics.SAMPLE_COLOUR_ATTACHMENT][1]
+
+
+def test_report_of_oracle_sessions_says_there_is_no_perception(tmp_path):
+    from teleop_sim.evaluate import EvalConfig, SweepConfig, run_sweep
+    from teleop_sim.report import build_report
+    from test_evaluate import _session
+
+    out = tmp_path / "results"
+    run_sweep(SweepConfig([_session(sid="o1")], ["passthrough"], out, eval=EvalConfig(n_points=30), workers=0,
+                          method_factory=lambda name, **kw: Passthrough(kw["assets"]),
+                          assets_dir=str(ASSETS.save(tmp_path / "assets"))))
+    text = build_report(out, "o", tmp_path / "reports").read_text()
+    assert "All 1 sessions used the oracle robot" in text

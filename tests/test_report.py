@@ -55,7 +55,7 @@ def test_tables_from_results(results):
     counts = tables.noise_counts(t["sessions"]).set_index("noise")
     assert counts.loc["missing nodes", "40 %"] == "2/5" and counts.loc["missing edges", "20 %"] == "0/4"
     link = tables.link_table(t["sessions"], __import__("teleop_sim.evaluate.sweep", fromlist=["x"]).load_units(results))
-    raw = link[link["stream"] == "raw RGB-D 30 Hz"].set_index("link")
+    raw = link[link["stream"] == "raw RGB-D 30 Hz (nominal)"].set_index("link")
     assert raw.loc["lte", "latency p50 ms"] == pytest.approx(250.0) and raw.loc["lte", "lost %"] == 10.0
     sg = link[link["stream"].str.startswith("scene-graph")].set_index("link")
     assert sg.loc["ideal", "bytes/msg"] == pytest.approx(101.0)  # wire bytes 100, 101, 102

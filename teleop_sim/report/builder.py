@@ -14,10 +14,12 @@ import os
 import uuid
 from pathlib import Path
 
+import pandas as pd
 
 from teleop_sim.evaluate.provenance import git_commit, machine_info
 from teleop_sim.evaluate.sweep import load_units, read_results
 from teleop_sim.report import figures, tables
+from teleop_sim.report.perception import perception_section
 from teleop_sim.report.paper import PAPER_HARDWARE, PAPER_NOTES
 
 
@@ -94,12 +96,14 @@ def build_report(results_dir: str | os.PathLike, name: str, reports_root: str | 
                           "over at their arrival times (bounded by the robot's send rate)."))
     parts.append(_section("Table 2: layout errors", tables.markdown(tables.layout_table(objects), 2),
                           "Final scene after the last update, per generated object, paired with the ground truth "
-                          "by object id: E_pos, E_size (L2, cm), E_ang (absolute wrapped, degrees)."))
+                          "(by object id for oracle sessions; through the perception diagnostics for rendered ones, "
+                          "false nodes excluded): E_pos, E_size (L2, cm), E_ang (absolute wrapped, degrees)."))
     parts.append(_section("Table 3: shape (Chamfer distance and F-score)",
                           tables.markdown(tables.shape_table(objects), 3),
                           "Per object, between the generated mesh (retrieved asset on the predicted box) and the "
                           "ground-truth mesh (GT asset on the GT box), on sampled surface points in metres. A "
-                          "missing object counts as one point at its GT centre and F-score 0."))
+                          "missing object (lost on the link, or never emitted by the robot's perception) counts as "
+                          "one point at its GT centre and F-score 0."))
     parts.append(_section("Table 4: curriculum ablation", tables.markdown(tables.curriculum_table(objects), 3)))
 
     swept = sessions[sessions["noise"] != "none"]["method"].unique().tolist()
@@ -120,10 +124,19 @@ def build_report(results_dir: str | os.PathLike, name: str, reports_root: str | 
     parts.append(_section("Table 5: noise robustness", body,
                           "Noise injected on load (Appendix A.2): exactly floor(p N) nodes or edges of each session."))
 
+    nodes = t.get("nodes")
+    if nodes is not None and "session" in nodes and len(nodes):
+        nodes = nodes[nodes["session"].isin(set(sessions["session"]))]
+    parts.append(_section("Perception (the robot side)",
+                          perception_section(results_dir, sessions, nodes if nodes is not None else pd.DataFrame(),
+                                             out, tables.markdown)))
+
     lt = tables.link_table(all_sessions, units)
     parts.append(_section("Link comparison", tables.markdown(lt, 1, col_digits={"F-score": 3}),
                           "Scene-graph updates against raw RGB-D and point-cloud streaming over the very same links "
-                          "(the comparison streams are recorded in each log on a copy of the link). "
+                          "(the comparison streams are recorded in each log on a copy of the link; their frame sizes "
+                          "are measured, each rendered frame encoded with real codecs, for rendered sessions and "
+                          "nominal for oracle ones, as each row says). "
                           "For the scene-graph stream the latency is end to end (robot send to placed meshes); "
                           "for the comparison streams it is delivery only (send to arrival), before any decoding."))
     st = tables.stress_table(all_sessions)

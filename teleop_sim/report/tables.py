@@ -204,6 +204,8 @@ def link_table(sessions: pd.DataFrame, units: list[dict], method: str = "increme
         if summ.get("noise") != "none" or u.get("source") in seen:
             continue
         seen.add(u.get("source"))
+        spec_source = {d.get("name"): d.get("frame_bytes_source", "nominal")
+                       for d in (u.get("session_config", {}).get("streams") or []) if isinstance(d, dict)}
         for name, st in (u.get("streams") or {}).items():
             acc = streams.setdefault((summ.get("link"), name), {"bytes": [], "kbps": [], "lat": [], "lost": 0,
                                                                 "frames": 0})
@@ -213,6 +215,7 @@ def link_table(sessions: pd.DataFrame, units: list[dict], method: str = "increme
             acc["lost"] += int(st.get("lost", 0))
             acc["frames"] += int(st.get("frames", 0))
             acc["rate_hz"] = float(st.get("rate_hz", 0.0))
+            acc.setdefault("sources", set()).add(spec_source.get(name, "nominal"))
     rows = []
     for link in sorted(s["link"].unique()):
         g = s[(s["link"] == link) & (s["method"] == method)]
@@ -232,7 +235,8 @@ def link_table(sessions: pd.DataFrame, units: list[dict], method: str = "increme
             lat = np.asarray(acc["lat"], dtype=np.float64) / 1e6
             rate = acc.get("rate_hz", 0.0)
             rows.append({"link": link, "stream": f"{STREAM_LABELS.get(name, name)}"
-                                                 + (f" {rate:g} Hz" if rate else ""),
+                                                 + (f" {rate:g} Hz" if rate else "")
+                                                 + f" ({'/'.join(sorted(acc.get('sources', {'nominal'})))})",
                          "bytes/msg": float(np.mean(acc["bytes"])),
                          "offered kbit/s": float(np.mean(acc["kbps"])),
                          "latency p50 ms": float(np.percentile(lat, 50)) if lat.size else math.nan,
