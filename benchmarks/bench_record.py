@@ -123,10 +123,11 @@ def _timed(fn):
 
 def bench_sessions(rooms, assets, link: LinkConfig, out: Path, repeats: int) -> dict:
     """Whole sessions, one per room, ``record_session`` end to end (planning included)."""
-    record_session(rooms[0], out / "warmup.mcap", SessionConfig(link=link), 0, assets)  # imports, trace load
+    record_session(rooms[0], out / "warmup.mcap", SessionConfig(link=link, perception_mode="oracle"), 0, assets)  # imports, trace load
     best = {}
     for label, streams in (("without streams", ()), ("with 3 comparison streams", None)):
-        cfg = SessionConfig(link=link) if streams is None else SessionConfig(link=link, streams=streams)
+        cfg = SessionConfig(link=link, perception_mode="oracle") if streams is None else \
+            SessionConfig(link=link, perception_mode="oracle", streams=streams)
         for k in range(repeats):
             n, dt, dc = _timed(lambda: sum(record_session(r, out / f"{r.scene_id}.mcap", cfg, i, assets).updates_sent
                                            for i, r in enumerate(rooms)))
@@ -144,7 +145,7 @@ def bench_streaming(rooms, assets, link: LinkConfig, out: Path, repeats: int) ->
     building = tile_rooms(rooms)
     # the rooms' own relations (what the rules give at zero noise): the world's rules on ~1000
     # objects at once take minutes; their per-room cost is in section 1
-    cfg = SessionConfig(link=link, streams=(), robot=RobotConfig(stress_rate_hz=30.0, relation_scope="ground_truth"))
+    cfg = SessionConfig(link=link, perception_mode="oracle", streams=(), robot=RobotConfig(stress_rate_hz=30.0, relation_scope="ground_truth"))
     t0 = time.perf_counter()
     plan = tile_plan(rooms, building)
     sent = prepare_session(building, cfg, 0, assets, plan=plan)

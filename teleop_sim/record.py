@@ -12,9 +12,13 @@ procedural library.
 
 Each session is one file ``OUT/{scene_id}__{link tag}__s{seed}.mcap`` (:mod:`teleop_sim.log`).
 Session i draws everything from ``SeedSequence([seed, i])``: the same arguments give the same
-bytes. Link, perception and robot options are generated from the fields of
-:class:`~teleop_sim.link.LinkConfig`, :class:`~teleop_sim.robot.PerceptionNoise` and
-:class:`~teleop_sim.robot.RobotConfig` (``--delay-ms``, ``--trace``, ``--position-sigma-m`` ...).
+bytes. ``--perception rendered`` (default) runs the rendered robot of :mod:`teleop_sim.perception`
+(Algorithm 2 on rendered RGB-D frames; its options, ``--frame-rate-hz``, ``--drift-xy-m-per-sqrt-m``
+..., are generated from :class:`teleop_sim.perception.PerceptionConfig`); ``--perception oracle``
+runs today's robot (true boxes plus the noise of :class:`~teleop_sim.robot.PerceptionNoise`,
+``--position-sigma-m`` ..., ``--no-noise``). Link and robot options are generated from the fields
+of :class:`~teleop_sim.link.LinkConfig` and :class:`~teleop_sim.robot.RobotConfig` (``--delay-ms``,
+``--trace`` ...). An option of the other perception mode is refused.
 
 ``teleop-sim inspect LOG [--json]`` prints topics (schema, encoding, count, bytes), duration, the
 link statistics of the updates and of the comparison streams, and any problems found.
@@ -57,7 +61,7 @@ class SessionConfig:
     """Everything a session depends on besides its room and seed."""
 
     link: LinkConfig = field(default_factory=LinkConfig)
-    perception_mode: str = "oracle"  # rendered (Algorithm 2 on rendered RGB-D) or oracle (true boxes + noise)
+    perception_mode: str = "rendered"  # rendered (Algorithm 2 on rendered RGB-D) or oracle (true boxes + noise)
     perception: object = None  # teleop_sim.perception.PerceptionConfig for rendered mode; None = its defaults
     noise: PerceptionNoise = field(default_factory=PerceptionNoise)  # the oracle's noise (oracle mode only)
     robot: RobotConfig = field(default_factory=RobotConfig)
@@ -334,20 +338,48 @@ def _field_help(cls) -> dict[str, str]:
     return helps
 
 
-_OPTION_GROUPS = (("link", LinkConfig, {"model"}), ("perception noise", PerceptionNoise, set()),
-                  ("robot", RobotConfig, set()))
+def _perception_config_class():
+    from teleop_sim.perception import PerceptionConfig
+
+    return PerceptionConfig
+
+
+def _option_groups():
+    """(title, dataclass, fields to skip) of the generated options."""
+    return (("link", LinkConfig, {"model"}), ("oracle perception noise (--perception oracle)", PerceptionNoise, set()),
+            ("robot", RobotConfig, set()),
+            ("rendered perception (--perception rendered)", _perception_config_class(), set()))
+
+
+def _option_type(f):
+    """The argparse type of a dataclass field with a scalar default (None for others: no option)."""
+    if isinstance(f.default, bool):
+        return bool
+    if isinstance(f.default, (int, float, str)):
+        return type(f.default)
+    if f.default is None:  # ``float | None = None`` and the like: the annotation names the type
+        text = str(f.type)
+        for name, kind in (("float", float), ("int", int), ("str", str)):
+            if re.search(rf"\b{name}\b", text):
+                return kind
+    return None  # tuples, lists, nested configs: not on the command line
+
+
+def _cli_fields(cls) -> list:
+    """The fields of ``cls`` that have a command-line option."""
+    return [f for f in fields(cls) if _option_type(f) is not None]
 
 
 def _add_dataclass_options(parser: argparse.ArgumentParser) -> None:
-    for title, cls, skip in _OPTION_GROUPS:
+    for title, cls, skip in _option_groups():
         group = parser.add_argument_group(title)
         helps = _field_help(cls)
-        for f in fields(cls):
+        for f in _cli_fields(cls):
             if f.name in skip:
                 continue
             flag = "--" + f.name.replace("_", "-")
             default = f.default
-            kind = type(default)
+            kind = _option_type(f)
             help_text = f"{helps.get(f.name, '')} (default: {default!r})".replace("%", "%%")
             if kind is bool:
                 group.add_argument(flag, dest=f.name, action=argparse.BooleanOptionalAction, default=None,
@@ -372,7 +404,11 @@ def _cli_condition(text: str) -> str:
 
 def _given(cls, args) -> list[str]:
     """Fields of ``cls`` whose options the user gave (argparse defaults are None)."""
-    return [f.name for f in fields(cls) if getattr(args, f.name, None) is not None]
+    return [f.name for f in _cli_fields(cls) if getattr(args, f.name, None) is not None]
+
+
+def _flags(names) -> str:
+    return ", ".join("--" + n.replace("_", "-") for n in names)
 
 
 def config_from_args(args) -> SessionConfig:
@@ -393,10 +429,22 @@ def config_from_args(args) -> SessionConfig:
     noise_given = _given(PerceptionNoise, args)
     if args.no_noise and noise_given:
         raise ValueError(f"--no-noise makes every noise sigma 0; it cannot be combined with "
-                         f"{', '.join('--' + n.replace('_', '-') for n in noise_given)}")
+                         f"{_flags(noise_given)}")
+    mode = getattr(args, "perception", None) or "rendered"
+    pcls = _perception_config_class()
+    perception_given = _given(pcls, args)
+    if mode == "rendered" and (noise_given or args.no_noise):
+        raise ValueError(f"{_flags(noise_given) if noise_given else '--no-noise'} set the oracle robot's noise "
+                         f"and need --perception oracle (got --perception rendered)")
+    if mode == "oracle" and perception_given:
+        raise ValueError(f"{_flags(perception_given)} set the rendered robot and need --perception rendered "
+                         f"(got --perception oracle)")
     link = _build(LinkConfig, args, {"model": args.link})
     noise = PerceptionNoise.none() if args.no_noise else _build(PerceptionNoise, args)
     robot = _build(RobotConfig, args)
+    perception = None
+    if mode == "rendered":
+        perception = pcls(**{n: getattr(args, n) for n in perception_given})
     if args.streams == "none":
         streams: tuple = ()
     else:
@@ -406,7 +454,8 @@ def config_from_args(args) -> SessionConfig:
         if bad:
             raise ValueError(f"unknown stream(s) {bad}; expected 'none' or a comma list of: {', '.join(by_name)}")
         streams = tuple(by_name[s] for s in wanted)
-    return SessionConfig(link=link, noise=noise, robot=robot, streams=streams)
+    return SessionConfig(link=link, perception_mode=mode, perception=perception, noise=noise, robot=robot,
+                         streams=streams)
 
 
 def _load_scenes(args):
@@ -449,7 +498,11 @@ def run_record(args) -> int:
     if not scenes:
         print("teleop-sim record: error: no rooms to record", file=sys.stderr)
         return 2
-    results = record_sessions(scenes, args.out, config, args.seed, assets, source, progress=not args.quiet)
+    try:
+        results = record_sessions(scenes, args.out, config, args.seed, assets, source, progress=not args.quiet)
+    except ValueError as e:  # a room the rendered robot cannot build (the error names the object)
+        print(f"teleop-sim record: error: {e}", file=sys.stderr)
+        return 2
     sent = sum(r.updates_sent for r in results)
     got = sum(r.updates_delivered for r in results)
     delays = np.concatenate([r.delays_ns for r in results]) if results else np.zeros(0)
@@ -476,7 +529,11 @@ def register(subparsers) -> None:
     rec.add_argument("--assets", default=None, help="asset database directory (the user's own meshes)")
     rec.add_argument("--streams", default=",".join(s.name for s in DEFAULT_STREAMS),
                      help="comparison streams: 'none' or a comma list (default: all)")
-    rec.add_argument("--no-noise", action="store_true", help="perfect perception (all noise sigmas 0)")
+    rec.add_argument("--perception", default="rendered", choices=PERCEPTION_MODES,
+                     help="the robot: rendered (Algorithm 2 on rendered RGB-D frames) or oracle (true boxes "
+                          "plus noise) (default: rendered)")
+    rec.add_argument("--no-noise", action="store_true",
+                     help="perfect oracle perception (all noise sigmas 0; --perception oracle only)")
     rec.add_argument("--quiet", action="store_true", help="no progress bar")
     _add_dataclass_options(rec)
     rec.set_defaults(func=run_record)

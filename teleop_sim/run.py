@@ -4,10 +4,13 @@ Stages (each resumable: existing logs and finished evaluation units are kept):
 
 1. **world**: the procedural asset library (``asset_seed``) saved to ``WORK/assets``, and the test
    rooms of each category (``generate_split(category, "test", n, seed)``).
-2. **record**: one session per room over the default link (``link``, a Verizon LTE uplink trace),
+2. **record**: one session per room, perceived by the robot of ``perception`` (``rendered``: the
+   rendered RGB-D pipeline of :mod:`teleop_sim.perception`, default; ``oracle``: true boxes plus
+   noise), over the default link (``link``, a Verizon LTE uplink trace),
    plus ``sessions_per_other_link`` rooms per category over each of ``other_links`` (for the link
    table), and the same rooms in stress mode (``stress_rate_hz`` updates per second) on the default
-   link, into ``WORK/logs`` (parallel processes).
+   link, into ``WORK/logs`` (parallel processes; file names end in ``__rendered`` or ``__oracle``,
+   so the two modes never resume each other's logs).
 3. **evaluate**: every method of ``methods`` on the default-link logs; ``other_link_methods`` on
    the other links' logs; every method on the stress logs; the noise sweep (every Appendix A.2 kind at every ``noise_rates`` rate)
    of ``noise_method`` on the first ``noise_sessions`` rooms per category; into ``WORK/results``.
@@ -78,6 +81,7 @@ class RunConfig:
         timing_workers: worker processes of the default-link sweep whose compute times fill Table 1.
         foxglove: write ``WORK/results/foxglove/<session>__<method>.mcap`` for the first room of
             each category.
+        perception: ``rendered`` (default) or ``oracle``: which robot records the sessions.
         quick: marks the tiny variant (recorded in run.json).
     """
 
@@ -102,6 +106,7 @@ class RunConfig:
     workers: int | None = None  # local processes (None = CPU count)
     timing_workers: int = 1  # processes for the default-link sweep that Table 1 times (1 = no self-contention)
     foxglove: bool = True  # Foxglove MCAP of the first room of each category, every method
+    perception: str = "rendered"  # the robot: rendered (Algorithm 2 on rendered RGB-D) or oracle (true boxes + noise)
     quick: bool = False  # the tiny variant
 
     def __post_init__(self):
@@ -124,6 +129,9 @@ class RunConfig:
             raise ValueError(f"stress_rate_hz must be >= 0, got {self.stress_rate_hz}")
         if not self.methods:
             raise ValueError("methods must name at least one method, got none")
+        from teleop_sim.log.topics import PERCEPTION_MODES
+        if self.perception not in PERCEPTION_MODES:
+            raise ValueError(f"unknown perception {self.perception!r}; expected one of: {', '.join(PERCEPTION_MODES)}")
 
     @classmethod
     def quick_config(cls, **overrides) -> "RunConfig":
@@ -140,15 +148,21 @@ _ASSETS = {}
 
 
 def _record_one(args) -> str:
-    scene, path, link_name, seed, assets_dir, stress_hz = args
+    scene, path, link_name, seed, assets_dir, stress_hz, perception = args
+    import warnings
+
     from inc3d.assets import AssetDatabase
     from teleop_sim.link import LinkConfig
     from teleop_sim.record import SessionConfig, record_session
     from teleop_sim.robot import RobotConfig
     if assets_dir not in _ASSETS:
         _ASSETS[assets_dir] = AssetDatabase.load(assets_dir)
-    cfg = SessionConfig(link=LinkConfig(**LINKS[link_name]), robot=RobotConfig(stress_rate_hz=float(stress_hz)))
-    record_session(scene, path, cfg, seed=seed, assets=_ASSETS[assets_dir])
+    from teleop_sim.record import PerceptionWarning
+    cfg = SessionConfig(link=LinkConfig(**LINKS[link_name]), perception_mode=perception,
+                        robot=RobotConfig(stress_rate_hz=float(stress_hz)))
+    with warnings.catch_warnings():  # kept in each log's perception metadata; the report counts empty sessions
+        warnings.simplefilter("ignore", PerceptionWarning)
+        record_session(scene, path, cfg, seed=seed, assets=_ASSETS[assets_dir])
     return str(path)
 
 
@@ -205,23 +219,24 @@ def run_job(config: RunConfig, progress: bool = True) -> dict:
     jobs, main_logs, other_logs, noise_logs, stress_logs, fox_logs = [], [], [], [], [], []
     for ci, c in enumerate(config.categories):
         for i, scene in enumerate(rooms[c]):
-            path = logs / f"{scene.scene_id}__{config.link}.mcap"
+            mode = config.perception
+            path = logs / f"{scene.scene_id}__{config.link}__{mode}.mcap"
             main_logs.append(str(path))
             if i == 0:
                 fox_logs.append(str(path))
             if i < config.noise_sessions:
                 noise_logs.append(str(path))
-            jobs.append((scene, path, config.link, _session_seed(config.seed, ci, i, 0), str(assets_dir), 0.0))
+            jobs.append((scene, path, config.link, _session_seed(config.seed, ci, i, 0), str(assets_dir), 0.0, mode))
             if i < config.sessions_per_other_link:
                 for li, link in enumerate(config.other_links, start=1):
-                    p = logs / f"{scene.scene_id}__{link}.mcap"
+                    p = logs / f"{scene.scene_id}__{link}__{mode}.mcap"
                     other_logs.append(str(p))
-                    jobs.append((scene, p, link, _session_seed(config.seed, ci, i, li), str(assets_dir), 0.0))
+                    jobs.append((scene, p, link, _session_seed(config.seed, ci, i, li), str(assets_dir), 0.0, mode))
                 if config.stress_rate_hz > 0:
-                    p = logs / f"{scene.scene_id}__{config.link}__stress{config.stress_rate_hz:g}hz.mcap"
+                    p = logs / f"{scene.scene_id}__{config.link}__stress{config.stress_rate_hz:g}hz__{mode}.mcap"
                     stress_logs.append(str(p))
                     jobs.append((scene, p, config.link, _session_seed(config.seed, ci, i, 99), str(assets_dir),
-                                 config.stress_rate_hz))
+                                 config.stress_rate_hz, mode))
     todo = [j for j in jobs if not Path(j[1]).is_file()]
     n_workers = min(config.workers or os.cpu_count() or 1, max(len(todo), 1))
     if n_workers <= 1 or len(todo) <= 1:
@@ -300,6 +315,9 @@ def register(subparsers) -> None:
     p.add_argument("--link", default=None, choices=sorted(LINKS), help="default link")
     p.add_argument("--seed", type=int, default=0, help="rooms / sessions / noise seed")
     p.add_argument("--workers", type=int, default=None, help="local worker processes")
+    p.add_argument("--perception", default=None, choices=("rendered", "oracle"),
+                   help="the robot: rendered (Algorithm 2 on rendered RGB-D frames) or oracle (true boxes plus "
+                        "noise) (default: rendered)")
     p.set_defaults(func=main)
 
 
@@ -307,7 +325,7 @@ def config_from_args(args) -> RunConfig:
     over = {"reports_root": args.reports, "checkpoint_dir": args.checkpoints, "seed": args.seed,
             "workers": args.workers}
     for key, val in (("work_dir", args.work), ("report_name", args.name), ("link", args.link),
-                     ("sessions_per_category", args.sessions)):
+                     ("sessions_per_category", args.sessions), ("perception", getattr(args, "perception", None))):
         if val is not None:
             over[key] = val
     if args.sessions is not None:

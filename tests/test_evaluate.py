@@ -422,7 +422,7 @@ def test_recorded_zero_noise_ideal_link_session_passthrough_is_exact(tmp_path):
                                                             "lamp", "chair", "desk", "cabinet", "tv_stand"])
     scene = generate_room("bedroom", 3, db)
     log = tmp_path / "room.mcap"
-    record_session(scene, log, SessionConfig(link=LinkConfig(model="ideal"), noise=PerceptionNoise.none(),
+    record_session(scene, log, SessionConfig(link=LinkConfig(model="ideal"), perception_mode="oracle", noise=PerceptionNoise.none(),
                                              streams=()), seed=1, assets=db)
     adir = str(db.save(tmp_path / "assets"))
     res = run_sweep(SweepConfig([str(log)], ["passthrough"], tmp_path / "res", workers=0, assets_dir=adir,

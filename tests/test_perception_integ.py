@@ -300,3 +300,57 @@ def test_report_of_oracle_sessions_says_there_is_no_perception(tmp_path):
                           assets_dir=str(ASSETS.save(tmp_path / "assets"))))
     text = build_report(out, "o", tmp_path / "reports").read_text()
     assert "All 1 sessions used the oracle robot" in text
+
+
+# -- command line ------------------------------------------------------------------------------------
+def test_record_cli_perception_options_and_refusals(tmp_path, capsys, fake_pipeline):
+    from teleop_sim.cli import main
+    from teleop_sim.world.asset_library import build_asset_database
+
+    with pytest.raises(SystemExit):
+        main(["record", "--help"])
+    text = capsys.readouterr().out
+    for flag in ("--perception {rendered,oracle}", "--stream-rate-hz", "--drop-objects", "--confirm-nothing",
+                 "--position-sigma-m", "rendered perception (--perception rendered)"):
+        assert flag in text
+    assert main(["record", "--perception", "oracle", "--drop-objects", "2", "--out", str(tmp_path), "--quiet"]) == 2
+    assert ("--drop-objects set the rendered robot and need --perception rendered (got --perception oracle)"
+            in capsys.readouterr().err)
+    assert main(["record", "--position-sigma-m", "0.1", "--out", str(tmp_path), "--quiet"]) == 2
+    assert "--position-sigma-m set the oracle robot's noise and need --perception oracle" in capsys.readouterr().err
+    assert main(["record", "--no-noise", "--out", str(tmp_path), "--quiet"]) == 2
+    assert "--no-noise set the oracle robot's noise" in capsys.readouterr().err
+    assert main(["record", "--stream-rate-hz", "-1", "--out", str(tmp_path), "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "stream_rate_hz must be > 0, got -1.0" in err
+    with pytest.raises(SystemExit):
+        main(["record", "--perception", "lidar"])
+    assert "invalid choice: 'lidar'" in capsys.readouterr().err
+    assets = build_asset_database(0, per_class=1).save(tmp_path / "assets")
+    rc = main(["record", "--category", "bedroom", "--sessions", "1", "--drop-objects", "2", "--stream-rate-hz", "5",
+               "--assets", str(assets), "--out", str(tmp_path / "logs"), "--quiet"])
+    assert rc == 0
+    (log,) = sorted((tmp_path / "logs").glob("*.mcap"))
+    r = LogReader(log)
+    assert r.config["perception"]["mode"] == "rendered"
+    assert r.config["perception"]["config"]["drop_objects"] == 2 and r.config["perception"]["config"]["stream_rate_hz"] == 5
+    assert {d["name"]: d["rate_hz"] for d in r.config["streams"]} == {"rgbd_raw": 5.0, "rgbd_compressed": 5.0,
+                                                                      "pointcloud": 5.0}
+    assert load_session(log).pairing().counts()["n_missed_perception"] == 2
+
+
+def test_option_types_of_optional_and_compound_fields():
+    from dataclasses import dataclass as dc
+    from dataclasses import fields
+
+    from teleop_sim.record import _option_type
+
+    @dc
+    class C:
+        a: float | None = None
+        b: int | None = None
+        c: tuple = (1, 2)
+        d: bool = False
+        e: str = "x"
+
+    assert [_option_type(f) for f in fields(C)] == [float, int, None, bool, str]

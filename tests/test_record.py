@@ -27,7 +27,8 @@ def _scene(seed=0, n=14):
 
 def _lossy_config(**kw):
     link = LinkConfig(model="netem", rate_mbps=2.0, delay_ms=30, jitter_ms=5, loss="bernoulli", loss_rate=0.3)
-    return SessionConfig(link=link, streams=SMALL_STREAMS, robot=RobotConfig(stress_rate_hz=30.0), **kw)
+    return SessionConfig(link=link, perception_mode="oracle", streams=SMALL_STREAMS,
+                         robot=RobotConfig(stress_rate_hz=30.0), **kw)
 
 
 def test_session_round_trip_with_losses(tmp_path):
@@ -97,7 +98,7 @@ def test_interrupted_recording_leaves_no_file(tmp_path, monkeypatch):
 
 
 def test_reliable_transport_delivers_everything(tmp_path):
-    cfg = SessionConfig(link=LinkConfig(model="netem", rate_mbps=5, delay_ms=20, loss="bernoulli", loss_rate=0.3,
+    cfg = SessionConfig(perception_mode="oracle", link=LinkConfig(model="netem", rate_mbps=5, delay_ms=20, loss="bernoulli", loss_rate=0.3,
                                         transport="reliable", rto_ms=50),
                         streams=(), robot=RobotConfig(stress_rate_hz=30.0), noise=PerceptionNoise.none())
     res = record_session(_scene(2), tmp_path / "s.mcap", cfg, seed=1)
@@ -117,7 +118,7 @@ def small_assets(tmp_path_factory):
 
 def test_record_and_inspect_commands(tmp_path, small_assets, capsys):
     out = tmp_path / "logs"
-    rc = main(["record", "--category", "bedroom", "--sessions", "2", "--link", "trace", "--trace",
+    rc = main(["record", "--perception", "oracle", "--category", "bedroom", "--sessions", "2", "--link", "trace", "--trace",
                str(_small_trace(tmp_path)), "--delay-ms", "20", "--seed", "3", "--out", str(out),
                "--assets", str(small_assets), "--streams", "rgbd_compressed", "--quiet"])
     assert rc == 0
@@ -148,7 +149,7 @@ def test_record_from_sgfront_files_fills_assets_by_best_fit(tmp_path, small_asse
         for o in s.objects:
             o.asset_id, o.shape_feature = None, None
     write_sgfront(scenes, tmp_path / "sg", "bedroom", "test")
-    rc = main(["record", "--scenes", str(tmp_path / "sg"), "--assets", str(small_assets), "--category", "bedroom",
+    rc = main(["record", "--perception", "oracle", "--scenes", str(tmp_path / "sg"), "--assets", str(small_assets), "--category", "bedroom",
                "--sessions", "0", "--link", "netem", "--rate-mbps", "8", "--streams", "none", "--no-noise",
                "--out", str(tmp_path / "logs"), "--quiet"])
     assert rc == 0

@@ -1,6 +1,7 @@
 """The whole job, tiny: `teleop-sim run --quick` end to end (world, record, evaluate, report)."""
 
 import json
+import re
 from pathlib import Path
 
 import pytest
@@ -34,9 +35,17 @@ def test_quick_run_writes_logs_results_and_report(quick):
     n_other = len([m for m in cfg.other_link_methods if m in record["methods"]])
     assert len(units) == 3 * len(record["methods"]) + n_other + 8
     text = Path(record["report"]).read_text()
-    for title in ("Table 1", "Table 2", "Table 3", "Table 5", "Link comparison", "Stress test", "Provenance"):
+    for title in ("Table 1", "Table 2", "Table 3", "Table 5", "Perception (the robot side)", "Link comparison",
+                  "Stress test", "Provenance"):
         assert f"## {title}" in text
-    assert "verizon-lte-up" in text and "raw RGB-D 30 Hz" in text
+    # the default robot is the rendered one: its section, its frames, its measured streams
+    assert record["config"]["perception"] == "rendered" and all(p.name.endswith("__rendered.mcap")
+                                                               for p in (work / "logs").glob("*.mcap"))
+    assert "2 sessions recorded with `--perception rendered` (of 2)" in text  # the default link's
+    assert "| visible fraction | nodes | E_pos cm |" in text and "(measured)" in text
+    for fn in ("perception_colour.png", "perception_depth.png", "perception_errors.png"):
+        assert (Path(record["report"]).parent / fn).is_file()
+    assert "verizon-lte-up" in text and re.search(r"raw RGB-D [\d.]+ Hz \(measured\)", text)
     assert f"took {record['elapsed_s']:.0f} s**, wall time" in text and "report " in text
     for m in record["skipped_methods"]:
         assert f"- {m}: no checkpoint" in text
