@@ -14,6 +14,7 @@ import sys
 COMMAND_MODULES = [
     "teleop_sim.world.command",
     "teleop_sim.evaluate",
+    "teleop_sim.evaluate.score",
     "teleop_sim.report",
     "teleop_sim.run",
     "teleop_sim.record",

@@ -50,6 +50,8 @@ def register(subparsers) -> None:
     p.add_argument("--scheduler", default=None, help="Dask scheduler address, e.g. tcp://10.0.0.5:8786")
     p.add_argument("--foxglove", action="store_true", help="also write Foxglove MCAPs (noise-free units)")
     p.add_argument("--foxglove-meshes", action="store_true", help="meshes instead of cubes in Foxglove output")
+    p.add_argument("--write-predictions", action="store_true",
+                   help="also write OUT/predictions.parquet: every placement per update (teleop-sim score reads it)")
     p.set_defaults(func=main)
 
 
@@ -67,7 +69,7 @@ def config_from_args(args) -> SweepConfig:
     return SweepConfig(expand_logs(args.logs), methods, args.out, noises,
                        EvalConfig(pacing=args.pacing, n_points=args.points, seed=args.seed),
                        args.assets, args.checkpoints, args.workers, args.scheduler, args.foxglove,
-                       args.foxglove_meshes)
+                       args.foxglove_meshes, write_predictions=args.write_predictions)
 
 
 def main(args) -> int:

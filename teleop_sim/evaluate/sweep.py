@@ -85,6 +85,7 @@ class UnitSpec:
     method_factory: Callable | None = None
     foxglove: bool = False
     foxglove_meshes: bool = False
+    write_predictions: bool = False
 
     @property
     def session_id(self) -> str:
@@ -117,6 +118,8 @@ class SweepConfig:
         foxglove: also write a Foxglove MCAP per noise-free (session, method).
         foxglove_meshes: triangle-list models instead of cubes in the Foxglove export.
         method_factory: callable(name, assets=, checkpoint_dir=, category=) -> generator.
+        write_predictions: also write each unit's placements as a predictions file
+            (``units/<key>/predictions.parquet`` and ``OUT/predictions.parquet``; docs/predictions.md).
     """
 
     sources: Sequence[str | os.PathLike | SessionData]
@@ -131,6 +134,7 @@ class SweepConfig:
     foxglove: bool = False
     foxglove_meshes: bool = False
     method_factory: Callable | None = None
+    write_predictions: bool = False
 
     def __post_init__(self):
         if not self.sources:
@@ -150,7 +154,8 @@ class SweepConfig:
                     out.append(UnitSpec(src, m, nz, self.eval, str(self.out_dir),
                                         None if self.assets_dir is None else str(self.assets_dir),
                                         str(self.checkpoint_dir), self.method_factory,
-                                        self.foxglove and nz.label == "none", self.foxglove_meshes))
+                                        self.foxglove and nz.label == "none", self.foxglove_meshes,
+                                        self.write_predictions))
         keys = [u.key for u in out]
         dup = sorted({k for k in keys if keys.count(k) > 1})
         if dup:
@@ -259,6 +264,9 @@ def run_unit(spec: UnitSpec) -> dict:
         except Exception as e:  # noqa: BLE001 - a missing or bad checkpoint fails this unit only
             raise EvaluationError(f"cannot build method {spec.method!r} for {session.room_type}: "
                                   f"{type(e).__name__}: {e}") from e
+        if spec.write_predictions:
+            from teleop_sim.evaluate.predictions import PredictionRecorder
+            generator = PredictionRecorder(generator)
         ev = spec.eval
         if spec.foxglove and not ev.keep_trace:
             ev = EvalConfig(**{**asdict(ev), "keep_trace": True})
@@ -269,10 +277,31 @@ def run_unit(spec: UnitSpec) -> dict:
         except Exception as e:  # noqa: BLE001 - a method failing on one log fails that unit, not the sweep
             raise EvaluationError(f"method {spec.method!r} failed on {spec.session_id}: "
                                   f"{type(e).__name__}: {e}") from e
+        predictions = None
+        if spec.write_predictions:
+            from teleop_sim.evaluate.predictions import predictions_table, unit_metadata
+            predictions = (predictions_table(generator.calls, result.updates, spec.session_id, spec.method,
+                                             spec.noise.label, spec.eval.pacing),
+                           [unit_metadata(spec.session_id, spec.method, spec.noise, spec.eval)])
     except EvaluationError as e:
         return {"key": spec.key, "status": "failed", "error": str(e), "warnings": []}
+    return write_unit(spec, session, result, assets, warns, predictions=predictions)
+
+
+def write_unit(spec: UnitSpec, session: SessionData, result: UnitResult, assets: AssetDatabase,
+               warns: list[str], extra_info: dict | None = None, predictions=None) -> dict:
+    """Write one evaluated unit atomically into ``spec.unit_dir()`` (also used by ``teleop-sim score``).
+
+    Args:
+        extra_info: more keys for ``session.json`` (``score`` names its predictions file).
+        predictions: ``(table, unit metadata)`` written as ``predictions.parquet``, or None.
+    """
+    final = spec.unit_dir()
     tmp = final.parent / f".tmp-{spec.key}-{uuid.uuid4().hex[:8]}"
     tmp.mkdir(parents=True)
+    if predictions is not None:
+        from teleop_sim.evaluate.predictions import write_predictions
+        write_predictions(predictions[0], tmp / "predictions.parquet", predictions[1])
     result.updates.to_parquet(tmp / "updates.parquet", index=False)
     result.objects.to_parquet(tmp / "objects.parquet", index=False)
     result.nodes.to_parquet(tmp / "nodes.parquet", index=False)
@@ -280,7 +309,8 @@ def run_unit(spec: UnitSpec) -> dict:
     info = {"format": RESULTS_FORMAT, "version": RESULTS_VERSION, "key": spec.key,
             "source": session.source or spec.session_id, "session_config": session.config,
             "streams": {k: {**v, "latencies_ns": list(v.get("latencies_ns", []))} for k, v in session.streams.items()},
-            "noise": asdict(spec.noise), "eval": asdict(spec.eval), "summary": _clean(result.summary)}
+            "noise": asdict(spec.noise), "eval": asdict(spec.eval), "summary": _clean(result.summary),
+            **(extra_info or {})}
     _write_json(tmp / "session.json", info)
     if spec.foxglove:
         from teleop_sim.evaluate.foxglove import export_session
@@ -453,6 +483,7 @@ def collect_results(out_dir: str | os.PathLike, failed: dict | None = None,
             prev = json.loads((out / "summary.json").read_text())
         except ValueError:
             prev = {}
+    _collect_predictions(out)
     summary = {"format": RESULTS_FORMAT, "version": RESULTS_VERSION,
                "units": 0 if tables is None else int(len(tables["sessions"])),
                "groups": groups, "failed": {**prev.get("failed", {}), **(failed or {})},
@@ -463,3 +494,17 @@ def collect_results(out_dir: str | os.PathLike, failed: dict | None = None,
             del summary["failed"][k]
     _write_json(out / "summary.json", summary)
     return summary
+
+
+def _collect_predictions(out: Path) -> None:
+    """``OUT/predictions.parquet``: the predictions of every finished unit that wrote some."""
+    files = sorted(Path(out, "units").glob("*/predictions.parquet"))
+    if not files:
+        return
+    from teleop_sim.evaluate.predictions import read_predictions, write_predictions
+    tables, units = [], []
+    for f in files:
+        df, meta = read_predictions(f)
+        tables.append(df)
+        units += meta
+    write_predictions(pd.concat(tables, ignore_index=True), out / "predictions.parquet", units)
