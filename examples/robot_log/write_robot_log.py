@@ -25,7 +25,7 @@ from typing import Iterable
 from mcap.writer import CompressionType, Writer
 
 FORMAT_NAME = "teleop-inc3d-session"
-FORMAT_VERSION = 1
+FORMAT_VERSION = 2  # the current teleop-inc3d log version (1 is read too)
 UPDATES = "/robot/updates"
 GROUND_TRUTH = "/world/ground_truth"
 

@@ -93,6 +93,18 @@ def evaluate(config: SweepConfig, client=None) -> int:
           f"-> {res.out_dir}")
     for key, err in res.failed.items():
         print(f"  failed {key}: {err}", file=sys.stderr)
+    absent = _accuracy_absent(res.out_dir)
+    if absent:
+        print(f"note: {len(absent['sessions'])} sessions without ground truth, e.g. {absent['sessions'][0]}: "
+              f"{absent['why']}", file=sys.stderr)
     if res.failed and not res.computed and not res.skipped:
         raise EvaluationError("no unit could be evaluated: " + "; ".join(sorted(set(res.failed.values()))))
     return 1 if res.failed else 0
+
+
+def _accuracy_absent(out_dir) -> dict:
+    import json
+    try:
+        return json.loads((Path(out_dir) / "summary.json").read_text()).get("accuracy_absent") or {}
+    except (OSError, ValueError):
+        return {}

@@ -300,7 +300,7 @@ def evaluate_session(session: SessionData, generator, method: str, assets: Asset
         obj_rows.append(row)
 
     updates = pd.DataFrame(rows)
-    objects = pd.DataFrame(obj_rows)
+    objects = pd.DataFrame(obj_rows) if obj_rows else _empty_objects()  # no ground truth: no rows
     if len(objects):
         objects["node_id"] = objects["node_id"].astype("Int64")  # None for a missed object
     nodes = node_table(session, pairing)
@@ -315,7 +315,22 @@ def evaluate_session(session: SessionData, generator, method: str, assets: Asset
     summary = dict(ident)
     summary.update(_session_summary(updates, objects, session, noisy, len(missing_ids), config))
     summary.update(perception_summary(session, nodes, pairing))
+    summary.update(accuracy="absent" if session.ground_truth_note else "measured",
+                   accuracy_note=session.ground_truth_note, wire_bytes_source=session.wire_bytes_source)
     return UnitResult(updates, objects, summary, trace, nodes)
+
+
+_BOX_KEYS = ("cx", "cy", "cz", "sx", "sy", "sz", "yaw")
+
+
+def _empty_objects() -> pd.DataFrame:
+    """``objects`` of a session without ground truth: the columns, no rows."""
+    cols = {"object_id": "int64", "node_id": "Int64", "gt_cls": object, "coarse": object, "gt_asset": object,
+            "missing": bool, "perceived": bool, "received": bool, "removed_by_noise": bool,
+            **{f"gt_{k}": "float64" for k in _BOX_KEYS}, "pred_cls": object, "pred_asset": object,
+            "e_pos_cm": "float64", "e_size_cm": "float64", "e_ang_deg": "float64",
+            **{f"pred_{k}": "float64" for k in _BOX_KEYS}, "cd": "float64", "fscore": "float64", "same_asset": bool}
+    return pd.DataFrame({c: pd.Series(dtype=t) for c, t in cols.items()})
 
 
 def _session_summary(updates: pd.DataFrame, objects: pd.DataFrame, session: SessionData, noisy, n_missing,

@@ -68,6 +68,10 @@ class SessionData:
             ``mode`` (``rendered``/``oracle``), ``diagnostics`` (``teleop_sim.NodeDiagnostic``
             dicts), ``frames`` (``LogReader.perception_frames()`` arrays), ``attachments``
             (name -> (media type, bytes): the sample frame).
+        ground_truth_note: empty when the log has a ground truth; else why the accuracy columns
+            are absent (:data:`NO_GROUND_TRUTH_NOTE`; ``ground_truth`` is then an empty scene).
+        wire_bytes_source: ``link_stats`` (``/link/stats`` wire bytes) or ``message_bytes`` (a log
+            without link statistics: the bytes of each update message).
     """
 
     session_id: str
@@ -79,6 +83,8 @@ class SessionData:
     streams: dict[str, dict] = field(default_factory=dict)
     source: str | None = None
     perception: dict = field(default_factory=dict)
+    ground_truth_note: str = ""
+    wire_bytes_source: str = "link_stats"
 
     def __post_init__(self):
         self.arrivals = sorted(self.arrivals, key=lambda a: (a.arrival_time_ns, a.sequence))
@@ -163,10 +169,13 @@ def load_session(path: str | Path) -> SessionData:
             warnings.simplefilter("ignore")  # the reader's own recovery warning: we say it below
             reader = LogReader(path)
             config = dict(_get(reader, "config", default={}) or {})
+            gt_note = ""
             try:
                 gt = reader.ground_truth
             except Exception as e:  # noqa: BLE001
-                raise EvaluationError(f"nothing usable in log {path}: no ground truth could be read ({e})") from e
+                if _gt_message_count(reader):  # there but unreadable: a damaged log
+                    raise EvaluationError(f"nothing usable in log {path}: no ground truth could be read ({e})") from e
+                gt, gt_note = _no_ground_truth(path, config), NO_GROUND_TRUTH_NOTE  # timing only
             received = list(reader.iter_updates())
             stats = list(reader.link_stats()) if hasattr(reader, "link_stats") else []
             streams = _read_streams(reader)
@@ -177,11 +186,14 @@ def load_session(path: str | Path) -> SessionData:
     except Exception as e:  # noqa: BLE001 - any reader failure means the log is unusable
         raise EvaluationError(f"nothing usable in log {path}: {type(e).__name__}: {e}") from e
     wire = {int(d["sequence"]): int(d.get("wire_bytes", 0)) for d in stats if "sequence" in d}
+    wire_source = "link_stats"
+    if not stats:  # a robot log without /link/stats: the update messages' own bytes
+        wire, wire_source = _message_bytes(reader), "message_bytes"
     arrivals = [Arrival(r.update, int(r.send_time_ns), int(r.arrival_time_ns), int(r.sequence),
                         wire.get(int(r.sequence), 0)) for r in received]
     sent = len(stats) if stats else None
     problems = int(_get(reader, "problems", default=0) or 0)
-    if gt is None or len(getattr(gt, "objects", [])) == 0:
+    if not gt_note and (gt is None or len(getattr(gt, "objects", [])) == 0):
         raise EvaluationError(f"nothing usable in log {path}: no ground truth could be read "
                               f"({len(arrivals)} updates, {problems} unreadable records)")
     meta = config.get("perception") if isinstance(config.get("perception"), dict) else {}
@@ -196,7 +208,35 @@ def load_session(path: str | Path) -> SessionData:
             f"({sum(len(a.update.new_objects) for a in arrivals)} objects) up to its last complete chunk; "
             f"{problems} malformed or unreadable records skipped"), stacklevel=2)
     return SessionData(path.stem, gt, arrivals, config, problems, None if sent is None else int(sent),
-                       streams, str(path), perception)
+                       streams, str(path), perception, ground_truth_note=gt_note, wire_bytes_source=wire_source)
+
+
+#: why a session has no accuracy columns (in its session row and in the report)
+NO_GROUND_TRUTH_NOTE = ("the log carries no ground truth (/world/ground_truth): layout and shape accuracy "
+                        "(e_pos_cm, e_size_cm, e_ang_deg, cd, fscore, retrieval_acc) are absent (NaN); timing, "
+                        "rates, latency and bandwidth are measured")
+
+
+def _gt_message_count(reader) -> int:
+    from teleop_sim.log import topics
+    try:
+        return int(reader.topic_counts().get(topics.GROUND_TRUTH, 0))
+    except Exception:  # noqa: BLE001 - a reader without counts: assume the truth was there
+        return 1
+
+
+def _no_ground_truth(path: Path, config: dict) -> Scene:
+    """The empty scene that stands for an absent ground truth (nothing to score against)."""
+    return Scene(str(config.get("scene_id") or path.stem), str(config.get("room_type") or "unknown"), [], [])
+
+
+def _message_bytes(reader) -> dict[int, int]:
+    """Sequence -> bytes of its ``/robot/updates`` message (the payload the link carried)."""
+    from teleop_sim.log import topics
+    try:
+        return {int(m.sequence): len(m.data) for m in reader.iter_raw(topics.UPDATES)}
+    except Exception:  # noqa: BLE001
+        return {}
 
 
 def _read_streams(reader) -> dict[str, dict]:

@@ -489,6 +489,11 @@ def collect_results(out_dir: str | os.PathLike, failed: dict | None = None,
                "groups": groups, "failed": {**prev.get("failed", {}), **(failed or {})},
                "warnings": list(dict.fromkeys([*prev.get("warnings", []), *warnings_seen])),
                "machine": machine_info(), "git_commit": git_commit()}
+    if tables is not None and "accuracy" in tables["sessions"]:
+        none = tables["sessions"][tables["sessions"]["accuracy"] == "absent"]
+        if len(none):  # logs without ground truth: say which and why (docs/robot_logs.md)
+            summary["accuracy_absent"] = {"sessions": sorted(set(none["session"])),
+                                          "why": str(none["accuracy_note"].iloc[0])}
     for k in list(summary["failed"]):
         if (out / "units" / k / "session.json").is_file():
             del summary["failed"][k]

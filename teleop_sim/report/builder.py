@@ -83,6 +83,9 @@ def build_report(results_dir: str | os.PathLike, name: str, reports_root: str | 
                  f"torch {machine.get('torch')} (playback timed on {summary_threads(units)} thread(s)), "
                  f"Python {machine.get('python')}, {machine.get('os')}.\n")
     parts.append(_conventions(units))
+    absent = accuracy_absent_note(all_sessions)
+    if absent:
+        parts.append(_section("Accuracy absent: sessions without ground truth", absent))
 
     t1 = tables.runtime_table(sessions)
     t1_body = tables.markdown(t1, 4, col_digits={"Hz": 1})
@@ -158,7 +161,8 @@ def build_report(results_dir: str | os.PathLike, name: str, reports_root: str | 
         by_room.setdefault(room, []).append(sid)
     picks = [sids[k] for k in range(max(map(len, by_room.values()), default=0))
              for sids in by_room.values() if k < len(sids)][:n_scenes]  # round robin over room types
-    for sid in picks:
+    with_truth = set(objects["session"]) if "session" in objects else set()
+    for sid in (p for p in picks if p in with_truth):  # a session without ground truth has nothing to draw
         fn = f"topdown_{sid}.png".replace("/", "_")
         figures.topdown_figure(objects, sid, methods, out / fn)
         pics.append(f"![{sid}]({fn})")
@@ -181,6 +185,21 @@ def build_report(results_dir: str | os.PathLike, name: str, reports_root: str | 
     readme = out / "README.md"
     _write(readme, "\n".join(parts))
     return readme
+
+
+def accuracy_absent_note(sessions) -> str:
+    """The report's note on sessions whose logs carry no ground truth (empty when there are none)."""
+    if "accuracy" not in sessions:
+        return ""
+    none = sessions[sessions["accuracy"] == "absent"]
+    if none.empty:
+        return ""
+    names = sorted(set(none["session"]))
+    why = str(none["accuracy_note"].iloc[0])
+    return (f"{len(names)} of {sessions['session'].nunique()} sessions have no accuracy columns ("
+            + ", ".join(f"`{n}`" for n in names[:10]) + (", ..." if len(names) > 10 else "")
+            + f"): {why}. Their rows count in the runtime, latency and link tables; the layout, shape and "
+              "noise tables and the pictures are computed from the other sessions only.")
 
 
 JOB_LINE_PREFIX = "**The job (`teleop-sim run"

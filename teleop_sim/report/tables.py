@@ -227,8 +227,11 @@ def link_table(sessions: pd.DataFrame, units: list[dict], method: str = "increme
                      if g["duration_s"].sum() > 0 else math.nan,
                      "latency p50 ms": g["latency_ms_p50"].mean(), "latency p95 ms": g["latency_ms_p95"].mean(),
                      "lost %": 100.0 * (1 - g["n_updates"].sum() / max(g["n_sent"].sum(), 1)),
-                     "missing objects %": 100.0 * g["n_missing"].sum() / max(g["n_objects_gt"].sum(), 1),
-                     "F-score": float((g["fscore"] * g["n_objects_gt"]).sum() / max(g["n_objects_gt"].sum(), 1))})
+                     # sessions without ground truth (n_objects_gt 0) have no accuracy: NaN, not 0
+                     "missing objects %": 100.0 * g["n_missing"].sum() / g["n_objects_gt"].sum()
+                     if g["n_objects_gt"].sum() > 0 else float("nan"),
+                     "F-score": float((pd.to_numeric(g["fscore"]).fillna(0) * g["n_objects_gt"]).sum()
+                                      / g["n_objects_gt"].sum()) if g["n_objects_gt"].sum() > 0 else float("nan")})
         for (lk, name), acc in sorted(streams.items()):
             if lk != link:
                 continue
