@@ -13,7 +13,7 @@ With ``--accuracy`` it also evaluates every method (and passthrough) on the test
 ``--data``: E_pos / E_size (cm), E_ang (deg) and retrieval accuracy, inputs perturbed with the
 default robot noise (seed ``--seed``).
 
-    python benchmarks/bench_methods.py --checkpoints checkpoints --category bedroom --data data/world
+    python benchmarks/bench_methods.py --checkpoints teleop_sim/data/checkpoints/oracle --category bedroom --data data/world
     python benchmarks/bench_methods.py --accuracy --data data/world --categories bedroom,livingroom,diningroom
 
 Without a checkpoint a method is timed with random weights (the time does not depend on them) and
@@ -129,7 +129,7 @@ def accuracy(args) -> None:
 
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--checkpoints", default="checkpoints")
+    p.add_argument("--checkpoints", default=None, help="checkpoint directory (default: the packaged oracle set)")
     p.add_argument("--category", default="bedroom", help="checkpoint category for the timing")
     p.add_argument("--data", default="", help="world directory (test rooms, assets)")
     p.add_argument("--rooms", type=int, default=30, help="rooms to time")
@@ -139,6 +139,9 @@ def main(argv=None) -> int:
     p.add_argument("--split", default="test")
     p.add_argument("--seed", type=int, default=1234, help="seed of the test input noise")
     args = p.parse_args(argv)
+    if args.checkpoints is None:
+        from teleop_sim.resources import checkpoint_dir
+        args.checkpoints = str(checkpoint_dir())
     if args.accuracy:
         if not args.data:
             p.error("--accuracy needs --data")

@@ -1,7 +1,10 @@
 """The ``teleop-sim`` command line: one subcommand per job; argv is parsed only here.
 
 Each command module exposes ``register(subparsers)``, which adds its subparser and sets
-``func`` (a callable taking the parsed namespace and returning an exit code).
+``func`` (a callable taking the parsed namespace and returning an exit code). Command modules
+import heavy libraries (torch, trimesh, matplotlib, pandas, dask, mcap, scipy, scikit-learn) inside
+the functions that need them, so building the parser (``teleop-sim --help``) stays fast;
+``tests/test_cli_startup.py`` pins it.
 """
 
 from __future__ import annotations
@@ -13,8 +16,8 @@ import sys
 #: Modules that contribute subcommands, in the order they appear in ``--help``.
 COMMAND_MODULES = [
     "teleop_sim.world.command",
-    "teleop_sim.evaluate",
-    "teleop_sim.report",
+    "teleop_sim.evaluate.command",
+    "teleop_sim.report.command",
     "teleop_sim.run",
     "teleop_sim.record",
 ]

@@ -37,9 +37,6 @@ import numpy as np
 from inc3d.graph import Scene
 from teleop_sim.link import DEFAULT_STREAMS, LinkConfig, StreamSpec, make_link, simulate_streams
 from teleop_sim.link.config import MODELS
-from teleop_sim.log import topics
-from teleop_sim.log.schemas import dumps, encode_scene, encode_updates
-from teleop_sim.log.writer import SessionWriter
 from teleop_sim.robot import PerceptionNoise, Robot, RobotConfig
 
 
@@ -88,6 +85,7 @@ def _versions() -> dict:
 
     import inc3d
     import teleop_sim
+    from teleop_sim.log import topics
 
     try:
         mcap_version = md.version("mcap")
@@ -129,6 +127,10 @@ def record_session(scene: Scene, path: str | Path, config: SessionConfig | None 
         sent: the updates from :func:`prepare_session` with the same scene, config and seed
             (skips the robot; used by the benchmark to time the streaming path on its own).
     """
+    from teleop_sim.log import topics  # here, not at the top: `teleop-sim --help` stays fast
+    from teleop_sim.log.schemas import dumps, encode_scene, encode_updates
+    from teleop_sim.log.writer import SessionWriter
+
     config = config if config is not None else SessionConfig()
     seeds = session_seeds(seed)
     if sent is None:
@@ -316,7 +318,7 @@ def run_record(args) -> int:
 
 
 def register(subparsers) -> None:
-    from teleop_sim.world.rooms import CATEGORIES, SPLITS
+    from teleop_sim.world.categories import CATEGORIES, SPLITS
 
     rec = subparsers.add_parser("record", help="record teleoperation sessions into MCAP logs",
                                 description=__doc__.split("\n\n")[1])

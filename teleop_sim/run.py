@@ -28,12 +28,13 @@ import json
 import os
 import sys
 import time
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
 import numpy as np
 
 from inc3d.noise import NOISE_TYPES, PAPER_NOISE_RATES, NoiseConfig
+from teleop_sim.resources import DEFAULT_CHECKPOINT_SET, checkpoint_dir
 
 #: Links the job can record over, by name. LTE/3G: mahimahi uplink traces plus a base one-way
 #: delay; wifi: a netem-like 20 Mbit/s link with 1 % packet loss and a reliable transport;
@@ -73,7 +74,8 @@ class RunConfig:
         asset_seed: procedural asset library seed.
         work_dir: logs, assets and results go here.
         reports_root / report_name: the report goes to ``reports_root/report_name``.
-        checkpoint_dir: trained methods' checkpoints.
+        checkpoint_dir: trained methods' checkpoints (default: the packaged set
+            :data:`~teleop_sim.resources.DEFAULT_CHECKPOINT_SET`, :func:`teleop_sim.resources.checkpoint_dir`).
         workers: local worker processes (None: one per CPU).
         timing_workers: worker processes of the default-link sweep whose compute times fill Table 1.
         foxglove: write ``WORK/results/foxglove/<session>__<method>.mcap`` for the first room of
@@ -98,7 +100,7 @@ class RunConfig:
     work_dir: str = "out/run"  # logs, assets, results
     reports_root: str = "reports"  # parent of reports
     report_name: str = "default"  # report directory name
-    checkpoint_dir: str = "checkpoints"  # checkpoints of the trained methods
+    checkpoint_dir: str = field(default_factory=lambda: str(checkpoint_dir()))  # trained methods (packaged set)
     workers: int | None = None  # local processes (None = CPU count)
     timing_workers: int = 1  # processes for the default-link sweep that Table 1 times (1 = no self-contention)
     foxglove: bool = True  # Foxglove MCAP of the first room of each category, every method
@@ -295,7 +297,8 @@ def register(subparsers) -> None:
     p.add_argument("--work", default=None, help="work directory (default out/run, out/run-quick with --quick)")
     p.add_argument("--reports", default="reports", help="parent directory of the report")
     p.add_argument("--name", default=None, help="report name (default: default, quick with --quick)")
-    p.add_argument("--checkpoints", default="checkpoints", help="checkpoint directory")
+    p.add_argument("--checkpoints", default=None,
+                   help=f"checkpoint directory (default: the packaged {DEFAULT_CHECKPOINT_SET!r} set)")
     p.add_argument("--sessions", type=int, default=None, help="rooms per category over the default link")
     p.add_argument("--link", default=None, choices=sorted(LINKS), help="default link")
     p.add_argument("--seed", type=int, default=0, help="rooms / sessions / noise seed")
@@ -304,8 +307,8 @@ def register(subparsers) -> None:
 
 
 def config_from_args(args) -> RunConfig:
-    over = {"reports_root": args.reports, "checkpoint_dir": args.checkpoints, "seed": args.seed,
-            "workers": args.workers}
+    over = {"reports_root": args.reports, "checkpoint_dir": args.checkpoints or str(checkpoint_dir()),
+            "seed": args.seed, "workers": args.workers}
     for key, val in (("work_dir", args.work), ("report_name", args.name), ("link", args.link),
                      ("sessions_per_category", args.sessions)):
         if val is not None:

@@ -1,7 +1,6 @@
 """Tests of the link models: trace-driven delivery against a naive mahimahi loop, rate, queue,
 loss, transport, jitter, registry and trace lookup."""
 
-import os
 
 import numpy as np
 import pytest
@@ -231,10 +230,7 @@ def test_streams_over_identical_link_copies():
     assert pc.delay_ns[0] < raw.delay_ns[0]
 
 
-@pytest.mark.skipif(not os.path.isfile(os.path.join(os.path.dirname(__file__), "..", "..", "shared", "traces",
-                                                    "mahimahi", "Verizon-LTE-short.up")),
-                    reason="shared mahimahi traces not present")
-def test_real_verizon_trace_is_fast_and_plausible():
+def test_real_verizon_trace_is_fast_and_plausible():  # the packaged trace (teleop_sim/data/traces)
     link = make_link("trace", trace="verizon-lte-up")
     t = link.server.trace
     assert 1e6 < t.mean_rate_bps < 50e6

@@ -155,12 +155,11 @@ def test_passthrough_without_descriptor_uses_best_fit():
 
 
 def test_committed_checkpoints_load_and_run():
-    from pathlib import Path
+    from teleop_sim.resources import checkpoint_dir
 
-    root = Path(__file__).resolve().parents[1] / "checkpoints"
+    root = checkpoint_dir()
     paths = sorted(root.glob("*.pt"))
-    if not paths:
-        pytest.skip("no committed checkpoints")
+    assert len(paths) == 12  # 4 trained methods x 3 categories ship with the package
     _, ups = _updates(n=6)
     for path in paths:
         method, category = path.stem.rsplit("-", 1)

@@ -79,10 +79,10 @@ def test_same_seed_same_bytes_other_seed_differs(tmp_path):
 
 
 def test_interrupted_recording_leaves_no_file(tmp_path, monkeypatch):
-    import teleop_sim.record as rec
+    import teleop_sim.log.schemas as schemas  # record_session imports dumps from here when it runs
 
     calls = {"n": 0}
-    real = rec.dumps
+    real = schemas.dumps
 
     def flaky(obj):
         calls["n"] += 1
@@ -90,7 +90,7 @@ def test_interrupted_recording_leaves_no_file(tmp_path, monkeypatch):
             raise KeyboardInterrupt
         return real(obj)
 
-    monkeypatch.setattr(rec, "dumps", flaky)
+    monkeypatch.setattr(schemas, "dumps", flaky)
     with pytest.raises(KeyboardInterrupt):
         record_session(_scene(), tmp_path / "s.mcap", _lossy_config(), seed=0)
     assert list(tmp_path.iterdir()) == []

@@ -8,14 +8,13 @@ import pytest
 from teleop_sim.cli import main as cli_main
 from teleop_sim.run import LINKS, RunConfig, run_job
 
-REPO = Path(__file__).resolve().parents[1]
 
 
 @pytest.fixture(scope="module")
 def quick(tmp_path_factory):
     root = tmp_path_factory.mktemp("run")
     cfg = RunConfig.quick_config(work_dir=str(root / "work"), reports_root=str(root / "reports"),
-                                 checkpoint_dir=str(REPO / "checkpoints"), workers=2)
+                                 workers=2)
     return cfg, run_job(cfg, progress=False)
 
 

@@ -5,14 +5,35 @@
 - :mod:`.sweep`: :class:`SweepConfig`, :func:`run_sweep` (parallel, atomic, resumable), :func:`read_results`.
 - :mod:`.foxglove`: :func:`export_session` (foxglove.SceneUpdate / foxglove.FrameTransform MCAP).
 - :mod:`.command`: ``teleop-sim evaluate``.
+
+The names below are imported on first use (PEP 562), so that importing the command line
+(``teleop-sim --help``) does not load pandas, trimesh or torch.
 """
 
-from teleop_sim.evaluate.command import register
-from teleop_sim.evaluate.playback import PACINGS, EvalConfig, UnitResult, evaluate_session
-from teleop_sim.evaluate.session import (Arrival, EvaluationError, RecoveredLogWarning, SessionData,
-                                         load_session)
-from teleop_sim.evaluate.sweep import SweepConfig, SweepResult, collect_results, read_results, run_sweep
+from __future__ import annotations
 
-__all__ = ["register", "PACINGS", "EvalConfig", "UnitResult", "evaluate_session", "Arrival", "EvaluationError",
-           "RecoveredLogWarning", "SessionData", "load_session", "SweepConfig", "SweepResult", "collect_results",
-           "read_results", "run_sweep"]
+import importlib
+
+#: Public name -> the module that defines it.
+_EXPORTS = {
+    "register": "command",
+    "PACINGS": "playback", "EvalConfig": "playback", "UnitResult": "playback", "evaluate_session": "playback",
+    "Arrival": "session", "EvaluationError": "session", "RecoveredLogWarning": "session",
+    "SessionData": "session", "load_session": "session",
+    "SweepConfig": "sweep", "SweepResult": "sweep", "collect_results": "sweep", "read_results": "sweep",
+    "run_sweep": "sweep",
+}
+
+__all__ = list(_EXPORTS)
+
+
+def __getattr__(name: str):
+    if name not in _EXPORTS:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    value = getattr(importlib.import_module(f"{__name__}.{_EXPORTS[name]}"), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted({*globals(), *_EXPORTS})

@@ -4,11 +4,13 @@ from __future__ import annotations
 
 import sys
 from pathlib import Path
+from typing import TYPE_CHECKING
 
-from inc3d.noise import NoiseConfig, paper_noise_grid, parse_noise
-from teleop_sim.evaluate.playback import PACINGS, EvalConfig
 from teleop_sim.evaluate.session import EvaluationError
-from teleop_sim.evaluate.sweep import SweepConfig, run_sweep
+from teleop_sim.resources import DEFAULT_CHECKPOINT_SET, checkpoint_dir
+
+if TYPE_CHECKING:  # playback and sweep load pandas, trimesh and torch: imported where used
+    from teleop_sim.evaluate.sweep import SweepConfig
 
 DEFAULT_METHODS = ("passthrough", "incremental3d", "incremental3d_nocurriculum", "baseline1", "baseline2")
 
@@ -38,12 +40,13 @@ def register(subparsers) -> None:
     p.add_argument("--noise-sweep", action="store_true",
                    help="add every noise kind at 2, 5, 10, 20, 30 %% (the paper's Table 5)")
     p.add_argument("--noise-seed", type=int, default=0, help="seed of the noise draws")
-    p.add_argument("--pacing", choices=PACINGS, default="realtime",
+    p.add_argument("--pacing", default="realtime",  # checked by EvalConfig (playback.PACINGS)
                    help="realtime: hand updates over at arrival; afap: back to back")
     p.add_argument("--points", type=int, default=1000, help="surface points per object for CD / F-score")
     p.add_argument("--seed", type=int, default=0, help="surface-sampling seed")
     p.add_argument("--assets", default=None, help="asset database dir (default: from the log config)")
-    p.add_argument("--checkpoints", default="checkpoints", help="checkpoint directory")
+    p.add_argument("--checkpoints", default=None,
+                   help=f"checkpoint directory (default: the packaged {DEFAULT_CHECKPOINT_SET!r} set)")
     p.add_argument("--workers", type=int, default=None, help="local worker processes (0 = in process)")
     p.add_argument("--scheduler", default=None, help="Dask scheduler address, e.g. tcp://10.0.0.5:8786")
     p.add_argument("--foxglove", action="store_true", help="also write Foxglove MCAPs (noise-free units)")
@@ -52,6 +55,10 @@ def register(subparsers) -> None:
 
 
 def config_from_args(args) -> SweepConfig:
+    from inc3d.noise import NoiseConfig, paper_noise_grid, parse_noise
+    from teleop_sim.evaluate.playback import EvalConfig
+    from teleop_sim.evaluate.sweep import SweepConfig
+
     noises = [parse_noise(s, args.noise_seed) for s in (args.noise or ["none"])]
     if args.noise_sweep:
         noises += [n for n in paper_noise_grid(args.noise_seed) if n.label not in {m.label for m in noises}]
@@ -65,7 +72,7 @@ def config_from_args(args) -> SweepConfig:
         raise ValueError(f"unknown method(s) {', '.join(map(repr, unknown))}; expected some of: {', '.join(METHODS)}")
     return SweepConfig(expand_logs(args.logs), methods, args.out, noises,
                        EvalConfig(pacing=args.pacing, n_points=args.points, seed=args.seed),
-                       args.assets, args.checkpoints, args.workers, args.scheduler, args.foxglove,
+                       args.assets, args.checkpoints or str(checkpoint_dir()), args.workers, args.scheduler, args.foxglove,
                        args.foxglove_meshes)
 
 
@@ -81,6 +88,8 @@ def main(args) -> int:
 def evaluate(config: SweepConfig, client=None) -> int:
     """Run a sweep with a progress bar; print a one-line summary; exit code 1 when units failed."""
     from tqdm import tqdm
+
+    from teleop_sim.evaluate.sweep import run_sweep
 
     n = len(config.units())
     with tqdm(total=n, desc="evaluate", unit="unit", file=sys.stderr, disable=None) as bar:

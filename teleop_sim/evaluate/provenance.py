@@ -21,13 +21,18 @@ def cpu_model() -> str:
 
 
 def git_commit(root: str | os.PathLike | None = None) -> str:
-    """HEAD commit of the repository containing ``root`` (default: this package), or ``unknown``.
+    """HEAD commit of the git checkout whose top level is ``root`` (default: the checkout holding this
+    package), or ``unknown`` (no git, or an installed package that merely lies inside some repository).
 
     A ``+dirty`` suffix marks uncommitted changes to tracked files outside ``reports/`` (a report
     that is being rewritten does not make the code that wrote it dirty).
     """
     root = Path(root) if root is not None else Path(__file__).resolve().parents[2]
     try:
+        top = subprocess.run(["git", "-C", str(root), "rev-parse", "--show-toplevel"], capture_output=True,
+                             text=True, timeout=10, check=True).stdout.strip()
+        if Path(top).resolve() != root.resolve():  # an installed package inside some other repository
+            return "unknown"
         head = subprocess.run(["git", "-C", str(root), "rev-parse", "HEAD"], capture_output=True, text=True,
                               timeout=10, check=True).stdout.strip()
         dirty = subprocess.run(["git", "-C", str(root), "status", "--porcelain", "--untracked-files=no",

@@ -43,6 +43,7 @@ from inc3d.noise import NoiseConfig
 from teleop_sim.evaluate.playback import EvalConfig, UnitResult, evaluate_session
 from teleop_sim.evaluate.provenance import git_commit, machine_info
 from teleop_sim.evaluate.session import EvaluationError, RecoveredLogWarning, SessionData, load_session
+from teleop_sim.resources import checkpoint_dir as packaged_checkpoint_dir
 
 RESULTS_FORMAT = "teleop-inc3d-results"
 RESULTS_VERSION = 2  # 2: session rows carry wire_bytes_total and duration_s
@@ -75,7 +76,7 @@ class UnitSpec:
     eval: EvalConfig
     out_dir: str
     assets_dir: str | None = None
-    checkpoint_dir: str = "checkpoints"
+    checkpoint_dir: str = field(default_factory=lambda: str(packaged_checkpoint_dir()))
     method_factory: Callable | None = None
     foxglove: bool = False
     foxglove_meshes: bool = False
@@ -105,7 +106,8 @@ class SweepConfig:
         eval: playback settings.
         assets_dir: asset database directory; default: the log's ``assets_dir`` config entry, else
             the procedural library rebuilt from the log's ``asset_seed`` (default 0).
-        checkpoint_dir: where ``{method}-{category}.pt`` live.
+        checkpoint_dir: where ``{method}-{category}.pt`` live (default: the packaged set,
+            :func:`teleop_sim.resources.checkpoint_dir`).
         workers: 0 = in this process; None = one process per CPU; n = n processes.
         scheduler: Dask scheduler address; overrides ``workers``.
         foxglove: also write a Foxglove MCAP per noise-free (session, method).
@@ -119,7 +121,7 @@ class SweepConfig:
     noises: Sequence[NoiseConfig] = (NoiseConfig(),)
     eval: EvalConfig = field(default_factory=EvalConfig)
     assets_dir: str | os.PathLike | None = None
-    checkpoint_dir: str | os.PathLike = "checkpoints"
+    checkpoint_dir: str | os.PathLike = field(default_factory=lambda: str(packaged_checkpoint_dir()))
     workers: int | None = None
     scheduler: str | None = None
     foxglove: bool = False

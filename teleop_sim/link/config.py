@@ -58,7 +58,7 @@ class LinkConfig:
     queue_limit: int = 0  # droptail capacity, in queue_unit
     queue_unit: str = "packets"  # droptail capacity unit: packets or bytes
     trace: str = ""  # trace model: trace name (e.g. verizon-lte-up) or a mahimahi trace file
-    traces_dir: str = ""  # directory trace names are resolved in ('' = $TELEOP_TRACES_DIR or ../shared/traces)
+    traces_dir: str = ""  # directory trace names are resolved in ('' = $TELEOP_TRACES_DIR, else the packaged traces)
     trace_offset_ms: int = 0  # session time 0 maps to this trace time, ms
     mtu_bytes: int = 1500  # largest IP packet, bytes (headers included)
     header_bytes: int = 28  # per-packet header bytes (IPv4 20 + UDP 8)

@@ -6,8 +6,9 @@ several opportunities in that millisecond. Timestamps are non-decreasing, the la
 and the trace repeats with period = the last timestamp (mahimahi adds ``schedule.back()`` to its
 base time at each wrap).
 
-Names are resolved relative to a traces directory: ``$TELEOP_TRACES_DIR`` when set, else
-``../shared/traces`` relative to the repository root. Any existing file path is used as is.
+Names are resolved relative to a traces directory: ``$TELEOP_TRACES_DIR`` when set, else the
+traces shipped inside the package (``teleop_sim/data/traces``, :mod:`teleop_sim.resources`, with
+their ``SOURCE.md``, licences and checksums). Any existing file path is used as is.
 """
 
 from __future__ import annotations
@@ -50,11 +51,12 @@ class TraceError(ValueError):
 
 
 def default_traces_dir() -> Path:
-    """``$TELEOP_TRACES_DIR``, else ``<repo root>/../shared/traces``."""
+    """``$TELEOP_TRACES_DIR`` when set, else the packaged traces (``teleop_sim/data/traces``)."""
     env = os.environ.get(TRACES_DIR_ENV)
     if env:
         return Path(env)
-    return Path(__file__).resolve().parents[2].parent / "shared" / "traces"
+    from teleop_sim.resources import packaged_traces_dir
+    return packaged_traces_dir()
 
 
 def resolve_trace(name_or_path: str | os.PathLike, traces_dir: str | os.PathLike | None = None) -> Path:

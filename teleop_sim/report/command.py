@@ -5,7 +5,6 @@ from __future__ import annotations
 import sys
 
 from teleop_sim.evaluate.session import EvaluationError
-from teleop_sim.report.builder import build_report
 
 
 def register(subparsers) -> None:
@@ -22,6 +21,8 @@ def register(subparsers) -> None:
 
 
 def main(args) -> int:
+    from teleop_sim.report.builder import build_report  # matplotlib and pandas: only when reporting
+
     try:
         path = build_report(args.results, args.name, args.reports, args.scenes, args.noise_method, args.link)
     except (EvaluationError, ValueError) as e:

@@ -26,10 +26,12 @@ import re
 import time
 from dataclasses import asdict, dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
-from inc3d.assets import AssetDatabase
+from teleop_sim.world.categories import CATEGORIES, SPLITS
 
-from teleop_sim.world.rooms import CATEGORIES, SPLITS, generate_split
+if TYPE_CHECKING:  # the command line imports this module: trimesh only where rooms are made
+    from inc3d.assets import AssetDatabase
 
 MANIFEST_FORMAT = "teleop-sim-world"
 MANIFEST_VERSION = 1
@@ -82,6 +84,7 @@ def run_world(config: WorldConfig, assets: AssetDatabase | None = None, log=prin
         summary dict: paths written, rooms per split, generation time per room (ms).
     """
     from inc3d.datasets.sgfront import write_sgfront
+    from teleop_sim.world.rooms import generate_split
 
     out = Path(config.out)
     out.mkdir(parents=True, exist_ok=True)

@@ -30,11 +30,9 @@ from teleop_sim.world.layouts.bedroom import layout_bedroom
 from teleop_sim.world.layouts.common import Placer, RestartRoom
 from teleop_sim.world.layouts.diningroom import layout_diningroom
 from teleop_sim.world.layouts.livingroom import layout_livingroom
+from teleop_sim.world.categories import CATEGORIES, SPLITS
 from teleop_sim.world.relations import RelationConfig, derive_relations
 
-#: Room categories; ``all`` mixes the three others.
-CATEGORIES = ("bedroom", "livingroom", "diningroom", "all")
-SPLITS = ("train", "val", "test")
 SPLIT_KEYS = {"train": 0, "val": 1, "test": 2}
 CATEGORY_KEYS = {c: i for i, c in enumerate(CATEGORIES)}
 

@@ -1,10 +1,13 @@
 #!/usr/bin/env bash
-# Reproduce every committed checkpoint (docs/model.md). Two workers, one torch thread each.
-# Usage: bash checkpoints/train_all.sh [DATA_DIR] [OUT_DIR]   (defaults data/world_big, checkpoints)
+# Reproduce every checkpoint of the packaged "oracle" set (docs/model.md). Two workers, one torch
+# thread each.
+# Usage: bash teleop_sim/data/checkpoints/oracle/train_all.sh [DATA_DIR] [OUT_DIR]
+#   DATA_DIR default data/world_big (made here when absent); OUT_DIR default: this script's directory,
+#   i.e. it rewrites the packaged set in place (give another directory to compare first).
 # Run from the repository root (it calls `python -m inc3d.cli`, so it needs no installed entry point).
 set -euo pipefail
 DATA=${1:-data/world_big}
-OUT=${2:-checkpoints}
+OUT=${2:-$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)}
 if [ ! -f "$DATA/relationships_diningroom_train.json" ]; then
   for c in bedroom livingroom diningroom; do
     teleop-sim world --category "$c" --rooms 2000 --seed 0 --out "$DATA"
