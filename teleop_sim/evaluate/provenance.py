@@ -29,12 +29,10 @@ def git_commit(root: str | os.PathLike | None = None) -> str:
     """
     root = Path(root) if root is not None else Path(__file__).resolve().parents[2]
     try:
-        top = subprocess.run(["git", "-C", str(root), "rev-parse", "--show-toplevel"], capture_output=True,
-                             text=True, timeout=10, check=True).stdout.strip()
+        top, head = subprocess.run(["git", "-C", str(root), "rev-parse", "--show-toplevel", "HEAD"],
+                                   capture_output=True, text=True, timeout=10, check=True).stdout.split()
         if Path(top).resolve() != root.resolve():  # an installed package inside some other repository
             return "unknown"
-        head = subprocess.run(["git", "-C", str(root), "rev-parse", "HEAD"], capture_output=True, text=True,
-                              timeout=10, check=True).stdout.strip()
         dirty = subprocess.run(["git", "-C", str(root), "status", "--porcelain", "--untracked-files=no",
                                 "--", ".", ":(exclude)reports"],
                                capture_output=True, text=True, timeout=10).stdout.strip()
