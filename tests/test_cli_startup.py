@@ -9,7 +9,7 @@ import subprocess
 import sys
 
 #: Libraries the command modules may import only inside the functions that use them.
-HEAVY = ("torch", "trimesh", "matplotlib", "pandas", "dask", "distributed", "scipy", "sklearn", "pyarrow")
+HEAVY = ("torch", "trimesh", "matplotlib", "pandas", "dask", "distributed", "mcap", "scipy", "sklearn", "pyarrow")
 
 _PROBE = """
 import contextlib, io, json, sys

@@ -42,10 +42,18 @@ def test_quick_run_writes_logs_results_and_report(quick):
 
 
 def test_second_run_resumes(quick):
+    """Nothing is recorded or evaluated again (files untouched; not a timing, which load changes)."""
     cfg, first = quick
+    work = Path(cfg.work_dir)
+
+    def stamps():
+        files = [*(work / "logs").glob("*.mcap"), *(work / "results" / "units").glob("*/session.json")]
+        return {str(f): f.stat().st_mtime_ns for f in files}
+
+    before = stamps()
     again = run_job(cfg, progress=False)
-    assert again["stages_s"]["record"] < first["stages_s"]["record"] + 0.5  # nothing re-recorded
-    assert again["stages_s"]["evaluate"] < 1.0
+    assert stamps() == before and len(before) > 4
+    assert again["methods"] == first["methods"] and not again["failed_units"]
 
 
 def test_run_config_errors():

@@ -1,17 +1,37 @@
 """The MCAP session log format: topics, schemas, writer, reader, errors.
 
 See ``docs/log_format.md`` for the channels, their JSON Schemas and the metadata.
+
+The names below are imported on first use (PEP 562): ``teleop_sim.log.topics`` and
+``teleop_sim.log.errors`` can be imported without loading mcap, zstandard or orjson (the command
+line's parser needs the topic constants, not the reader).
 """
 
-from teleop_sim.log.errors import (LogCorruptError, LogError, LogRecoveryWarning, LogUsageError,
-                                   LogVersionError)
-from teleop_sim.log.reader import LogReader, ReceivedUpdate
-from teleop_sim.log.schemas import SCHEMAS, decode_scene, decode_update, encode_scene, encode_update
-from teleop_sim.log.topics import FORMAT_NAME, FORMAT_VERSION
-from teleop_sim.log.writer import SessionWriter
+from __future__ import annotations
 
-__all__ = [
-    "FORMAT_NAME", "FORMAT_VERSION", "LogCorruptError", "LogError", "LogReader", "LogRecoveryWarning",
-    "LogUsageError", "LogVersionError", "ReceivedUpdate", "SCHEMAS", "SessionWriter", "decode_scene",
-    "decode_update", "encode_scene", "encode_update",
-]
+import importlib
+
+#: Public name -> the module that defines it.
+_EXPORTS = {
+    "LogCorruptError": "errors", "LogError": "errors", "LogRecoveryWarning": "errors", "LogUsageError": "errors",
+    "LogVersionError": "errors",
+    "LogReader": "reader", "ReceivedUpdate": "reader",
+    "SCHEMAS": "schemas", "decode_scene": "schemas", "decode_update": "schemas", "encode_scene": "schemas",
+    "encode_update": "schemas",
+    "FORMAT_NAME": "topics", "FORMAT_VERSION": "topics",
+    "SessionWriter": "writer",
+}
+
+__all__ = list(_EXPORTS)
+
+
+def __getattr__(name: str):
+    if name not in _EXPORTS:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    value = getattr(importlib.import_module(f"{__name__}.{_EXPORTS[name]}"), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted({*globals(), *_EXPORTS})
