@@ -17,6 +17,7 @@ import sys
 COMMAND_MODULES = [
     "teleop_sim.world.command",
     "teleop_sim.evaluate.command",
+    "teleop_sim.evaluate.score",
     "teleop_sim.report.command",
     "teleop_sim.run",
     "teleop_sim.record",
