@@ -39,8 +39,6 @@ from teleop_sim.link import DEFAULT_STREAMS, LinkConfig, StreamSpec, make_link, 
 from teleop_sim.link.config import MODELS, unused_fields_of
 from teleop_sim.link.streams import MeasuredFrames
 from teleop_sim.log import topics
-from teleop_sim.log.schemas import dumps, encode_scene, encode_updates
-from teleop_sim.log.writer import SessionWriter
 from teleop_sim.robot import PerceptionNoise, Robot, RobotConfig
 
 #: Perception modes: ``rendered`` (:mod:`teleop_sim.perception`, Algorithm 2 on rendered RGB-D
@@ -105,6 +103,7 @@ def _versions() -> dict:
 
     import inc3d
     import teleop_sim
+    from teleop_sim.log import topics
 
     try:
         mcap_version = md.version("mcap")
@@ -207,6 +206,10 @@ def record_session(scene: Scene, path: str | Path, config: SessionConfig | None 
     recorded without updates; the pipeline's warnings are re-issued as :class:`PerceptionWarning`
     and kept in the ``perception`` metadata.
     """
+    from teleop_sim.log import topics  # here, not at the top: `teleop-sim --help` stays fast
+    from teleop_sim.log.schemas import dumps, encode_scene, encode_updates
+    from teleop_sim.log.writer import SessionWriter
+
     config = config if config is not None else SessionConfig()
     seeds = session_seeds(seed)
     if config.perception_mode == "rendered":
@@ -460,7 +463,7 @@ def run_record(args) -> int:
 
 
 def register(subparsers) -> None:
-    from teleop_sim.world.rooms import CATEGORIES, SPLITS
+    from teleop_sim.world.categories import CATEGORIES, SPLITS
 
     rec = subparsers.add_parser("record", help="record teleoperation sessions into MCAP logs",
                                 description=__doc__.split("\n\n")[1])
