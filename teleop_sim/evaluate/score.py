@@ -17,13 +17,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Sequence
 
-import pandas as pd
-
-from teleop_sim.evaluate.predictions import (UNIT_KEYS, PredictionsError, prepare_replay, read_predictions,
-                                             unit_settings)
 from teleop_sim.evaluate.session import EvaluationError, RecoveredLogWarning, load_session
-from teleop_sim.evaluate.sweep import (UnitSpec, collect_results, resolve_assets, unit_done, write_unit)
-from teleop_sim.evaluate.playback import evaluate_session
 
 
 @dataclass
@@ -61,7 +55,13 @@ def score(config: ScoreConfig) -> dict:
             not fit its log (nothing is written then).
         EvaluationError: an unusable log.
     """
+    import pandas as pd  # here, not at the top: the command line's parser imports this module
+
     from teleop_sim.evaluate.command import expand_logs
+    from teleop_sim.evaluate.playback import evaluate_session
+    from teleop_sim.evaluate.predictions import (UNIT_KEYS, PredictionsError, prepare_replay, read_predictions,
+                                                 unit_settings)
+    from teleop_sim.evaluate.sweep import UnitSpec, collect_results, resolve_assets, unit_done, write_unit
 
     logs = {Path(p).stem: p for p in expand_logs(config.logs)}
     frames, metas = [], []

@@ -46,6 +46,7 @@ from teleop_sim.evaluate.perception import NODE_COLUMNS
 from teleop_sim.evaluate.playback import EvalConfig, UnitResult, evaluate_session
 from teleop_sim.evaluate.provenance import git_commit, machine_info
 from teleop_sim.evaluate.session import EvaluationError, RecoveredLogWarning, SessionData, load_session
+from teleop_sim.resources import checkpoint_dir as packaged_checkpoint_dir
 
 RESULTS_FORMAT = "teleop-inc3d-results"
 RESULTS_VERSION = 3  # 2: session rows carry wire_bytes_total and duration_s; 3: perception pairing, nodes.parquet
@@ -81,7 +82,7 @@ class UnitSpec:
     eval: EvalConfig
     out_dir: str
     assets_dir: str | None = None
-    checkpoint_dir: str = "checkpoints"
+    checkpoint_dir: str = field(default_factory=lambda: str(packaged_checkpoint_dir()))
     method_factory: Callable | None = None
     foxglove: bool = False
     foxglove_meshes: bool = False
@@ -112,7 +113,8 @@ class SweepConfig:
         eval: playback settings.
         assets_dir: asset database directory; default: the log's ``assets_dir`` config entry, else
             the procedural library rebuilt from the log's ``asset_seed`` (default 0).
-        checkpoint_dir: where ``{method}-{category}.pt`` live.
+        checkpoint_dir: where ``{method}-{category}.pt`` live (default: the packaged set,
+            :func:`teleop_sim.resources.checkpoint_dir`).
         workers: 0 = in this process; None = one process per CPU; n = n processes.
         scheduler: Dask scheduler address; overrides ``workers``.
         foxglove: also write a Foxglove MCAP per noise-free (session, method).
@@ -128,7 +130,7 @@ class SweepConfig:
     noises: Sequence[NoiseConfig] = (NoiseConfig(),)
     eval: EvalConfig = field(default_factory=EvalConfig)
     assets_dir: str | os.PathLike | None = None
-    checkpoint_dir: str | os.PathLike = "checkpoints"
+    checkpoint_dir: str | os.PathLike = field(default_factory=lambda: str(packaged_checkpoint_dir()))
     workers: int | None = None
     scheduler: str | None = None
     foxglove: bool = False
@@ -489,6 +491,11 @@ def collect_results(out_dir: str | os.PathLike, failed: dict | None = None,
                "groups": groups, "failed": {**prev.get("failed", {}), **(failed or {})},
                "warnings": list(dict.fromkeys([*prev.get("warnings", []), *warnings_seen])),
                "machine": machine_info(), "git_commit": git_commit()}
+    if tables is not None and "accuracy" in tables["sessions"]:
+        none = tables["sessions"][tables["sessions"]["accuracy"] == "absent"]
+        if len(none):  # logs without ground truth: say which and why (docs/robot_logs.md)
+            summary["accuracy_absent"] = {"sessions": sorted(set(none["session"])),
+                                          "why": str(none["accuracy_note"].iloc[0])}
     for k in list(summary["failed"]):
         if (out / "units" / k / "session.json").is_file():
             del summary["failed"][k]
