@@ -222,8 +222,12 @@ def test_perception_config_needs_rendered_mode_and_modes_are_checked():
 
 
 def test_measured_frames_are_checked():
-    with pytest.raises(ValueError, match=r"frame_bytes\['x'\] must be \(2,\) integers > 0"):
-        MeasuredFrames(np.array([0, 10]), {"x": np.array([5, 0])})
+    with pytest.raises(ValueError, match=r"frame_bytes\['x'\] must be \(2,\) integers >= 0, got shape \(2,\) "
+                                         r"dtype int64, min -1"):
+        MeasuredFrames(np.array([0, 10]), {"x": np.array([5, -1])})
+    with pytest.raises(ValueError, match=r"must be \(2,\) integers >= 0, got shape \(3,\)"):
+        MeasuredFrames(np.array([0, 10]), {"x": np.array([5, 1, 2])})
+    MeasuredFrames(np.array([0, 10]), {"x": np.array([5, 0])})  # an empty point cloud is a frame
     with pytest.raises(ValueError, match="non-decreasing"):
         MeasuredFrames(np.array([10, 0]), {})
     assert MeasuredFrames(np.array([0, 100_000_000, 200_000_000]), {}).rate_hz() == 10.0

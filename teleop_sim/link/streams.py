@@ -84,7 +84,8 @@ class MeasuredFrames:
 
     Attributes:
         send_times_ns: (F,) int64 send time of each frame, integer nanoseconds (non-decreasing).
-        frame_bytes: stream name -> (F,) int64 encoded bytes of each frame (> 0).
+        frame_bytes: stream name -> (F,) int64 encoded bytes of each frame (>= 0: a point cloud
+            with no valid point is an empty payload, still one packet of headers on the link).
     """
 
     send_times_ns: np.ndarray
@@ -97,8 +98,8 @@ class MeasuredFrames:
                              f"got shape {t.shape} dtype {t.dtype}")
         for name, b in self.frame_bytes.items():
             b = np.asarray(b)
-            if b.shape != t.shape or (b.size and (b.dtype.kind not in "iu" or b.min() <= 0)):
-                raise ValueError(f"measured frame_bytes[{name!r}] must be ({t.size},) integers > 0, got shape "
+            if b.shape != t.shape or (b.size and (b.dtype.kind not in "iu" or b.min() < 0)):
+                raise ValueError(f"measured frame_bytes[{name!r}] must be ({t.size},) integers >= 0, got shape "
                                  f"{b.shape} dtype {b.dtype}" + (f", min {b.min()}" if b.size else ""))
 
     def rate_hz(self) -> float:
