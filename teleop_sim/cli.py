@@ -17,6 +17,7 @@ COMMAND_MODULES = [
     "teleop_sim.report",
     "teleop_sim.run",
     "teleop_sim.record",
+    "teleop_sim.inspect",
 ]
 
 

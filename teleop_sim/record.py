@@ -1,4 +1,4 @@
-"""``teleop-sim record`` (record sessions into MCAP logs) and ``teleop-sim inspect`` (summarise one).
+"""``teleop-sim record``: record sessions into MCAP logs (``teleop-sim inspect`` is :mod:`teleop_sim.inspect`).
 
 ``teleop-sim record --category bedroom --sessions N --link NAME [link options] --seed S --out logs/``
 records N sessions: rooms from ``generate_split(category, "test", N, seed, assets)`` with the
@@ -16,8 +16,6 @@ bytes. Link, perception and robot options are generated from the fields of
 :class:`~teleop_sim.link.LinkConfig`, :class:`~teleop_sim.robot.PerceptionNoise` and
 :class:`~teleop_sim.robot.RobotConfig` (``--delay-ms``, ``--trace``, ``--position-sigma-m`` ...).
 
-``teleop-sim inspect LOG [--json]`` prints topics (schema, encoding, count, bytes), duration, the
-link statistics of the updates and of the comparison streams, and any problems found.
 """
 
 from __future__ import annotations
@@ -28,7 +26,6 @@ import inspect as _inspect
 import json
 import re
 import sys
-import warnings
 from dataclasses import dataclass, field, fields
 from pathlib import Path
 
@@ -337,98 +334,4 @@ def register(subparsers) -> None:
     _add_dataclass_options(rec)
     rec.set_defaults(func=run_record)
 
-    ins = subparsers.add_parser("inspect", help="summarise a session log",
-                                description="Print topics, counts, duration, bytes and link statistics of a log.")
-    ins.add_argument("log", help="a .mcap session log")
-    ins.add_argument("--json", action="store_true", help="print the summary as JSON")
-    ins.set_defaults(func=run_inspect)
 
-
-# ---------------------------------------------------------------------------------------------
-# inspect
-# ---------------------------------------------------------------------------------------------
-
-def _pct_ms(values_ns, q) -> float | None:
-    v = np.asarray(values_ns, dtype=np.float64)
-    return None if v.size == 0 else round(float(np.percentile(v, q)) / 1e6, 3)
-
-
-def summarise_log(path: str | Path) -> dict:
-    """The ``inspect`` summary of a log as a dict (see :func:`run_inspect`)."""
-    from teleop_sim.log.reader import LogReader
-
-    with warnings.catch_warnings(record=True) as caught:
-        warnings.simplefilter("always")
-        r = LogReader(path)
-    t0, t1 = r.time_range_ns()
-    counts, nbytes = r.topic_counts(), r.topic_bytes()
-    out = {
-        "path": str(path), "file_bytes": Path(path).stat().st_size,
-        "format_version": r.config.get("format_version"), "scene_id": r.config.get("scene_id"),
-        "seed": r.config.get("seed"), "link": r.config.get("link"),
-        "duration_s": round((t1 - t0) / 1e9, 6),
-        "topics": {t: {"schema": r.schemas.get(t, ("?", "?"))[0], "encoding": r.encodings.get(t, "?"),
-                       "messages": counts.get(t, 0), "bytes": nbytes.get(t, 0)} for t in sorted(counts)},
-        "problems": r.problems, "truncated": r.truncated, "notes": list(r.recovered),
-        "warnings": [str(w.message) for w in caught],
-    }
-    stats = r.link_stats()
-    if stats:
-        delays = [s["delay_ns"] for s in stats if not s.get("lost") and s.get("delay_ns") is not None]
-        out["updates"] = {
-            "sent": len(stats), "delivered": len(delays), "lost": sum(1 for s in stats if s.get("lost")),
-            "payload_bytes": sum(s.get("payload_bytes", 0) for s in stats),
-            "wire_bytes": sum(s.get("wire_bytes", 0) for s in stats),
-            "packets": sum(s.get("packets", 0) for s in stats),
-            "retransmissions": sum(s.get("retransmissions", 0) for s in stats),
-            "delay_ms": {"p50": _pct_ms(delays, 50), "p95": _pct_ms(delays, 95), "max": _pct_ms(delays, 100)},
-        }
-    streams = {}
-    for name, a in r.stream_frames().items():
-        ok = ~a["lost"]
-        lat = (a["arrival_time_ns"] - a["send_time_ns"])[ok]
-        span = (a["send_time_ns"][-1] - a["send_time_ns"][0]) / 1e9 if len(ok) > 1 else 0.0
-        streams[name] = {"frames": int(len(ok)), "lost": int((~ok).sum()), "frame_bytes": int(a["frame_bytes"][0]),
-                         "offered_mbps": round(float(a["wire_bytes"].sum()) * 8 / 1e6 / span, 3) if span else None,
-                         "delay_ms": {"p50": _pct_ms(lat, 50), "p95": _pct_ms(lat, 95), "max": _pct_ms(lat, 100)}}
-    out["streams"] = streams
-    return out
-
-
-def format_summary(s: dict) -> str:
-    """Human-readable text of :func:`summarise_log`'s dict."""
-    lines = [f"{s['path']}: {s['file_bytes']:,} bytes, log format v{s['format_version']}, scene {s['scene_id']}, "
-             f"seed {s['seed']}", f"duration: {s['duration_s']:.3f} s"]
-    link = s.get("link") or {}
-    if link:
-        keys = ("model", "trace", "rate_mbps", "delay_ms", "jitter_ms", "loss", "queue", "transport")
-        lines.append("link: " + ", ".join(f"{k}={link[k]}" for k in keys if k in link and link[k] not in ("", None)))
-    lines.append(f"{'topic':<22}{'schema':<26}{'encoding':<10}{'messages':>9}{'bytes':>12}")
-    for t, v in s["topics"].items():
-        lines.append(f"{t:<22}{v['schema']:<26}{v['encoding']:<10}{v['messages']:>9}{v['bytes']:>12,}")
-    u = s.get("updates")
-    if u:
-        d = u["delay_ms"]
-        lines.append(f"updates: {u['sent']} sent, {u['delivered']} delivered, {u['lost']} lost; "
-                     f"{u['payload_bytes']:,} payload bytes, {u['wire_bytes']:,} on the wire in {u['packets']} packets, "
-                     f"{u['retransmissions']} retransmitted; delay ms p50 {d['p50']} p95 {d['p95']} max {d['max']}")
-    for name, v in s.get("streams", {}).items():
-        d = v["delay_ms"]
-        lines.append(f"stream {name}: {v['frames']} frames of {v['frame_bytes']:,} B "
-                     f"({v['offered_mbps']} Mbit/s offered), {v['lost']} lost; delay ms p50 {d['p50']} "
-                     f"p95 {d['p95']} max {d['max']}")
-    lines.append(f"problems: {s['problems']}" + (" (truncated)" if s["truncated"] else ""))
-    lines.extend(f"  {n}" for n in s["notes"])
-    return "\n".join(lines)
-
-
-def run_inspect(args) -> int:
-    from teleop_sim.log.errors import LogError
-
-    try:
-        s = summarise_log(args.log)
-    except LogError as e:
-        print(f"teleop-sim inspect: error: {e}", file=sys.stderr)
-        return 2
-    print(json.dumps(s, indent=1) if args.json else format_summary(s))
-    return 0

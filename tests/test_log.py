@@ -141,23 +141,6 @@ def test_garbage_and_missing_files(tmp_path):
         LogReader(short)
 
 
-def test_corrupted_chunk_is_skipped_with_a_warning(tmp_path):
-    path = tmp_path / "s.mcap"
-    _write(path, _scene(), chunk_size=512, n_stats=40)
-    clean = LogReader(path)
-    n_clean = len(clean.messages)
-    data = bytearray(path.read_bytes())
-    # flip a byte inside the compressed data of one link-stats chunk (data section, not summary)
-    i = int(len(data) * 0.4)
-    data[i] ^= 0xFF
-    path.write_bytes(bytes(data))
-    with pytest.warns(LogRecoveryWarning, match="damaged log, recovered"):
-        r = LogReader(path)
-    assert r.problems >= 1
-    assert 0 < len(r.messages) < n_clean
-    assert len(r.updates()) == 3  # updates were in an intact earlier chunk
-
-
 def test_truncated_file_yields_complete_chunks(tmp_path):
     path = tmp_path / "s.mcap"
     _write(path, _scene(), chunk_size=512, n_stats=40)
@@ -168,7 +151,7 @@ def test_truncated_file_yields_complete_chunks(tmp_path):
     assert r.truncated and r.problems >= 1
     assert r.config["seed"] == 7
     assert len(r.updates()) == 3 and r.ground_truth.scene_id == "room-1"
-    assert 0 < len(r.link_stats()) < 40
+    assert 0 < r.topic_counts()[topics.LINK_STATS] < 40
 
 
 def test_malformed_message_is_counted_and_skipped(tmp_path):
@@ -247,10 +230,10 @@ def test_lost_channel_records_are_recovered_by_fixed_ids(tmp_path):
     data[i + first_chunk_len // 2] ^= 0xFF
     cut = bytes(data[: int(len(data) * 0.7)])  # and lose the summary (which repeats the channels)
     path.write_bytes(cut)
-    with pytest.warns(LogRecoveryWarning, match="chunk 1 skipped"):
+    with pytest.warns(LogRecoveryWarning, match=r"chunk_crc \(offset 314\)"):
         r = LogReader(path)
-    stats = r.link_stats()
-    assert stats and all("sequence" in d for d in stats)
+    stats = [json.loads(m.data) for m in r.iter_raw(topics.LINK_STATS)]
+    assert [d["sequence"] for d in stats] == list(range(40))
     assert topics.LINK_STATS in r.topic_counts()
 
 

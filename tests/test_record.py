@@ -14,7 +14,8 @@ from teleop_sim.cli import main
 from teleop_sim.link import LinkConfig
 from teleop_sim.link.streams import StreamSpec
 from teleop_sim.log import LogReader, topics
-from teleop_sim.record import SessionConfig, record_session, summarise_log
+from teleop_sim.inspect import summarise_log
+from teleop_sim.record import SessionConfig, record_session
 from teleop_sim.robot import PerceptionNoise, RobotConfig
 
 REPO = Path(__file__).resolve().parents[1]

@@ -307,14 +307,16 @@ def _session_summary(updates: pd.DataFrame, objects: pd.DataFrame, session: Sess
     robot = session.config.get("robot") if isinstance(session.config.get("robot"), dict) else {}
     t0 = min(int(robot.get("start_time_ns", send.min() if n else 0)), int(send.min())) if n else 0
     span = (arr.max() - t0) / 1e9 if n else math.nan  # robot start to last arrival
-    wire = int(updates["wire_bytes"].sum()) if n else 0
+    w = updates["wire_bytes"].to_numpy(dtype=np.int64) if n else np.zeros(0, dtype=np.int64)
+    known = w >= 0  # -1: the update's link statistics are absent from the log (missing, not zero)
+    wire = int(w[known].sum())
     return {
-        "n_updates": n, "n_sent": session.sent if session.sent is not None else n,
+        "n_updates": n, **session.link_summary(n),
         "n_objects_gt": int(len(objects)), "n_missing": int(n_missing),
         "n_lost_link": int((~objects["received"]).sum()) if len(objects) else 0,
         "n_removed_noise": int(objects["removed_by_noise"].sum()) if len(objects) else 0,
         "noise_items": int(noisy.n_items), "noise_corrupted": int(noisy.n_corrupted),
-        "problems": int(session.problems),
+        **session.problem_summary(),
         "compute_s_mean": _mean(compute), "compute_s_median": _pctl(compute, 50), "compute_s_p95": _pctl(compute, 95),
         "compute_hz": 1.0 / _mean(compute) if n and _mean(compute) > 0 else math.nan,
         "update_rate_hz": rate,
@@ -324,8 +326,9 @@ def _session_summary(updates: pd.DataFrame, objects: pd.DataFrame, session: Sess
         "queue_ms_mean": _mean(updates["queue_ns"] / 1e6) if n else math.nan,
         "link_ms_p50": _pctl(updates["link_ns"] / 1e6, 50) if n else math.nan,
         "link_ms_p95": _pctl(updates["link_ns"] / 1e6, 95) if n else math.nan,
-        "bytes_per_update": wire / n if n else math.nan, "wire_bytes_total": wire, "duration_s": span,
-        "bandwidth_kbps": wire * 8 / 1e3 / span if n and span > 0 else math.nan,
+        "bytes_per_update": wire / int(known.sum()) if known.any() else math.nan, "wire_bytes_total": wire,
+        "duration_s": span,
+        "bandwidth_kbps": wire * 8 / 1e3 / span if n and span > 0 and known.all() else math.nan,
         "e_pos_cm": _mean(objects["e_pos_cm"]), "e_size_cm": _mean(objects["e_size_cm"]),
         "e_ang_deg": _mean(objects["e_ang_deg"]),
         "cd": _mean(objects["cd"]), "fscore": _mean(objects["fscore"]),

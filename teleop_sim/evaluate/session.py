@@ -5,16 +5,24 @@ arrival order with their send and arrival times (integer nanoseconds), the sessi
 count of malformed records. Tests build one by hand; :func:`load_session` builds one from a log
 through :class:`teleop_sim.log.reader.LogReader`.
 
-Damaged logs: the reader yields the complete part of a truncated or corrupted file and counts
-malformed records in ``.problems``; :func:`load_session` warns (:class:`RecoveredLogWarning`)
-saying how many updates it recovered and how many records it skipped, and raises
-:class:`EvaluationError` when nothing usable remains (no ground truth or no update).
+Damaged logs: the reader yields every intact chunk of a truncated or corrupted file and counts
+what it skipped by kind (damage, refused messages, skipped objects and relations);
+:func:`load_session` warns (:class:`RecoveredLogWarning`) saying how many updates it recovered and
+what it skipped, and raises :class:`EvaluationError` when nothing usable remains (no ground truth
+or no update).
+
+Missing link statistics are missing, not loss: when the ``/link/stats`` records of some updates
+are absent (a truncated log), those updates get ``wire_bytes = -1`` (unknown), the session is
+flagged ``link_stats_complete = False``, the number sent is unknown (``sent`` None), and the
+delivered/lost fractions are computed over the statistics that are present only
+(:meth:`SessionData.link_summary`).
 """
 
 from __future__ import annotations
 
+import math
 import warnings
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -40,7 +48,8 @@ class Arrival:
         send_time_ns: robot send time, integer nanoseconds.
         arrival_time_ns: operator arrival time, integer nanoseconds (>= send time).
         sequence: robot send counter.
-        wire_bytes: bytes the update took on the link (0 when unknown).
+        wire_bytes: bytes the update took on the link; -1 when its link statistics are absent
+            from the log (a damaged log), 0 for a session built without a link.
     """
 
     update: IncrementalUpdate
@@ -64,6 +73,12 @@ class SessionData:
         streams: stream-comparison statistics, name -> dict (``bytes_per_msg``, ``wire_bytes_per_msg``,
             ``rate_hz``, ``frames``, ``lost``, ``offered_kbps``, ``latencies_ns``).
         source: path of the log, or None.
+        problem_counts: problems by kind (:data:`teleop_sim.log.problems.KINDS`) found reading the log.
+        link_stats_complete: the log's link statistics cover every update sent (False when some
+            are absent: a damaged or truncated log, or a log without the channel).
+        link_stats_missing: delivered updates whose link statistics are absent.
+        n_link_stats: link-statistics records present (None: not from a log).
+        n_link_lost: of those, updates lost on the link (None: not from a log).
     """
 
     session_id: str
@@ -74,13 +89,68 @@ class SessionData:
     sent: int | None = None
     streams: dict[str, dict] = field(default_factory=dict)
     source: str | None = None
+    problem_counts: dict[str, int] = field(default_factory=dict)
+    link_stats_complete: bool = True
+    link_stats_missing: int = 0
+    n_link_stats: int | None = None
+    n_link_lost: int | None = None
 
     def __post_init__(self):
         self.arrivals = sorted(self.arrivals, key=lambda a: (a.arrival_time_ns, a.sequence))
+        self._screen()
         for a in self.arrivals:
             if a.arrival_time_ns < a.send_time_ns:
                 raise EvaluationError(f"session {self.session_id}: update seq {a.sequence} arrives at "
                                       f"{a.arrival_time_ns} ns, before its send time {a.send_time_ns} ns")
+
+    def _screen(self) -> None:
+        """Skip (and count in ``problem_counts``/``problems``) objects not in the ground truth,
+        object ids delivered twice and relations naming an object outside the ground truth, so
+        that nothing is scored against an object that does not exist (a log read by
+        :func:`load_session` was screened by the reader already; this finds nothing there)."""
+        from teleop_sim.log.problems import count_kinds
+        from teleop_sim.log.values import screen_updates
+
+        found: list = []
+        screened = screen_updates([a.update for a in self.arrivals], [a.sequence for a in self.arrivals],
+                                  {o.id for o in self.ground_truth.objects}, found)
+        if not found:
+            return
+        self.arrivals = [a if u is a.update else replace(a, update=u) for a, u in zip(self.arrivals, screened)]
+        self.problems += len(found)
+        for k, n in count_kinds(found).items():
+            self.problem_counts[k] = self.problem_counts.get(k, 0) + n
+        warnings.warn(RecoveredLogWarning(f"session {self.session_id}: {len(found)} objects or relations skipped "
+                                          f"({', '.join(f'{k}: {n}' for k, n in count_kinds(found).items())}); "
+                                          f"e.g. {found[0]}"), stacklevel=3)
+
+    def link_summary(self, n_updates: int) -> dict:
+        """Link columns of the session row: ``n_sent`` (NaN when unknown), ``n_link_stats`` and
+        ``n_link_lost`` (statistics present, and lost among them), ``link_lost_fraction`` (over
+        the statistics present), ``link_stats_complete`` and ``n_link_stats_missing``."""
+        if self.sent is not None:
+            sent = int(self.sent)
+        else:
+            sent = n_updates if self.link_stats_complete else math.nan
+        n_stats = self.n_link_stats if self.n_link_stats is not None else sent
+        lost = self.n_link_lost if self.n_link_lost is not None else (
+            sent - n_updates if isinstance(sent, int) else math.nan)
+        frac = lost / n_stats if isinstance(n_stats, int) and n_stats > 0 and not math.isnan(lost) else math.nan
+        return {"n_sent": sent, "n_link_stats": n_stats, "n_link_lost": lost, "link_lost_fraction": frac,
+                "link_stats_complete": bool(self.link_stats_complete),
+                "n_link_stats_missing": int(self.link_stats_missing)}
+
+    def problem_summary(self) -> dict:
+        """Problem columns of the session row: ``problems`` (all), ``problem_kinds``
+        (``"kind:n,..."``), and ``n_messages_refused``, ``n_objects_skipped``,
+        ``n_relations_skipped`` (value problems by level)."""
+        from teleop_sim.log.problems import MESSAGE_KINDS, OBJECT_KINDS, RELATION_KINDS, kinds_label
+
+        c = self.problem_counts
+        return {"problems": int(self.problems), "problem_kinds": kinds_label(c),
+                "n_messages_refused": sum(c.get(k, 0) for k in MESSAGE_KINDS),
+                "n_objects_skipped": sum(c.get(k, 0) for k in OBJECT_KINDS),
+                "n_relations_skipped": sum(c.get(k, 0) for k in RELATION_KINDS)}
 
     @property
     def room_type(self) -> str:
@@ -134,6 +204,7 @@ def load_session(path: str | Path) -> SessionData:
         raise EvaluationError(f"log {path} does not exist")
     try:
         from teleop_sim.log.reader import LogReader
+        from teleop_sim.log.topics import LINK_STATS
     except ImportError as e:  # the log layer is another module of this package
         raise EvaluationError(f"cannot read {path}: the log reader is unavailable ({e})") from e
     try:
@@ -152,25 +223,36 @@ def load_session(path: str | Path) -> SessionData:
         raise
     except Exception as e:  # noqa: BLE001 - any reader failure means the log is unusable
         raise EvaluationError(f"nothing usable in log {path}: {type(e).__name__}: {e}") from e
-    wire = {int(d["sequence"]): int(d.get("wire_bytes", 0)) for d in stats if "sequence" in d}
+    wire = {int(d["sequence"]): int(d["wire_bytes"]) for d in stats}
     arrivals = [Arrival(r.update, int(r.send_time_ns), int(r.arrival_time_ns), int(r.sequence),
-                        wire.get(int(r.sequence), 0)) for r in received]
-    sent = len(stats) if stats else None
+                        wire.get(int(r.sequence), -1)) for r in received]
     problems = int(_get(reader, "problems", default=0) or 0)
+    counts = dict(reader.problem_counts()) if hasattr(reader, "problem_counts") else {}
     if gt is None or len(getattr(gt, "objects", [])) == 0:
         raise EvaluationError(f"nothing usable in log {path}: no ground truth could be read "
                               f"({len(arrivals)} updates, {problems} unreadable records)")
     if not arrivals:
         raise EvaluationError(f"nothing usable in log {path}: no update could be read "
                               f"({problems} unreadable records)")
+    missing = sum(1 for a in arrivals if a.wire_bytes < 0)
+    lost_chunks = reader.missing_counts() if hasattr(reader, "missing_counts") else None
+    if lost_chunks is not None:  # the summary (CRC valid) says how many records there were
+        complete = missing == 0 and lost_chunks.get(LINK_STATS, 0) == 0 and bool(stats)
+    else:  # without a summary, a damaged log may have lost statistics we cannot count
+        complete = missing == 0 and bool(stats) and not bool(_get(reader, "damaged", default=False))
     truncated = bool(_get(reader, "truncated", default=False))
     if problems or truncated:
+        kinds = ", ".join(f"{k}: {n}" for k, n in counts.items())
+        link = "" if complete else (f"; link statistics incomplete ({missing} delivered updates have none): "
+                                    f"sent count, loss and bandwidth are reported as missing")
         warnings.warn(RecoveredLogWarning(
             f"log {path} is damaged: recovered {len(arrivals)} updates "
-            f"({sum(len(a.update.new_objects) for a in arrivals)} objects) up to its last complete chunk; "
-            f"{problems} malformed or unreadable records skipped"), stacklevel=2)
-    return SessionData(path.stem, gt, arrivals, config, problems, None if sent is None else int(sent),
-                       streams, str(path))
+            f"({sum(len(a.update.new_objects) for a in arrivals)} objects) from its intact chunks (up to its "
+            f"last complete chunk when truncated); {problems} malformed or unreadable records skipped"
+            + (f" ({kinds})" if kinds else "") + link), stacklevel=2)
+    return SessionData(path.stem, gt, arrivals, config, problems, len(stats) if complete else None,
+                       streams, str(path), counts, complete, missing, len(stats),
+                       sum(1 for d in stats if d["lost"]))
 
 
 def _read_streams(reader) -> dict[str, dict]:

@@ -36,3 +36,17 @@ class LogUsageError(LogError):
 
 class LogRecoveryWarning(UserWarning):
     """A damaged log was read partially; the message says what was recovered."""
+
+
+class BadMessageError(LogError, ValueError):
+    """A message refused as a whole: ``kind`` (a :data:`teleop_sim.log.problems.KINDS` key) and
+    ``detail`` (what was expected and what arrived)."""
+
+    def __init__(self, kind: str, detail: str):
+        self.kind, self.detail = kind, detail
+        super().__init__(f"{kind}: {detail}")
+
+
+class LogValueWarning(UserWarning):
+    """Messages, objects or relations with impossible values were skipped; the message counts
+    them by kind (``LogReader.problem_counts()`` has the numbers)."""

@@ -1,12 +1,20 @@
-"""Reader of session logs: CRC and version checks, arrival-ordered updates, partial recovery.
+"""Reader of session logs: CRC and version checks, arrival-ordered updates, recovery, value checks.
 
-:class:`LogReader` reads the whole file once, record by record, with a non-seeking
-:class:`mcap.stream_reader.StreamReader` (``validate_crcs=True``), so it needs no summary section:
+:class:`LogReader` reads the whole file once (:func:`teleop_sim.log.scan.scan_mcap`), record by
+record with every chunk's CRC checked, and keeps everything intact around damage:
 
-- a chunk whose CRC fails, or whose records cannot be parsed, is skipped and counted in
-  :attr:`LogReader.problems`; so is a message that is not valid JSON of its schema;
-- a truncated file (crash, copy cut short) yields the messages of its complete chunks, with a
-  :class:`~teleop_sim.log.errors.LogRecoveryWarning` that says what was recovered;
+- a hole of zeroed bytes or flipped bytes costs only the chunks it touches: the reader
+  resynchronises on the next good record, through the summary's chunk index when the summary's
+  CRC holds, else by searching forward for the next valid chunk record;
+- a damaged summary is detected by its CRC and ignored; a valid one never overrides the records
+  (they win, a disagreement is reported);
+- a truncated file (crash, copy cut short) yields the messages of its complete chunks; the
+  channels lost with the first chunk are recovered by this writer's fixed channel ids;
+- every message is checked for its values (:mod:`teleop_sim.log.values`): a bad object or
+  relation is skipped, a bad message refused, each counted by kind;
+- what was skipped is in :attr:`LogReader.problem_list` (one :class:`~teleop_sim.log.problems.LogProblem`
+  each), with a :class:`~teleop_sim.log.errors.LogRecoveryWarning` for damage and a
+  :class:`~teleop_sim.log.errors.LogValueWarning` for values;
 - a file with no session metadata and no messages raises
   :class:`~teleop_sim.log.errors.LogCorruptError`; a log of another format or of an unknown
   format version raises :class:`~teleop_sim.log.errors.LogVersionError`.
@@ -14,7 +22,6 @@
 
 from __future__ import annotations
 
-import io
 import json
 import os
 import warnings
@@ -23,13 +30,15 @@ from pathlib import Path
 from typing import Iterator, NamedTuple
 
 import numpy as np
-from mcap.records import Channel, Chunk, DataEnd, Footer, Header, Message, Metadata, Schema
-from mcap.stream_reader import StreamReader, breakup_chunk
 
 from inc3d.graph import IncrementalUpdate, Scene
 from teleop_sim.log import topics
-from teleop_sim.log.errors import LogCorruptError, LogError, LogRecoveryWarning, LogVersionError
+from teleop_sim.log.errors import (BadMessageError, LogCorruptError, LogError, LogRecoveryWarning, LogValueWarning,
+                                   LogVersionError)
+from teleop_sim.log.problems import FILE_KINDS, LogProblem, count_kinds
+from teleop_sim.log.scan import MCAP_MAGIC, scan_mcap
 from teleop_sim.log.schemas import decode_scene, decode_update, loads, validate_message
+from teleop_sim.log.values import DEFAULT_LIMITS, LogLimits, check_link_stats, screen_updates
 
 _JSON_KEYS = ("link", "noise", "robot", "streams", "versions")
 
@@ -61,10 +70,6 @@ class RawMessage:
     data: bytes
 
 
-#: The 8 bytes every MCAP file starts with.
-MCAP_MAGIC = b"\x89MCAP0\r\n"
-
-
 class LogReader:
     """Reads a session log written by :class:`teleop_sim.log.writer.SessionWriter` (or any MCAP
     file following ``docs/log_format.md``).
@@ -72,105 +77,92 @@ class LogReader:
     Args:
         path: the ``.mcap`` file.
         validate_schema: also validate every message against its JSON Schema (slower); a message
-            that fails counts as a problem and is skipped.
+            that fails counts as a problem (``schema``) and is skipped.
+        limits: size limits on messages (:class:`~teleop_sim.log.values.LogLimits`).
 
     Attributes:
         metadata: the raw session metadata (str -> str).
         config: the session metadata with JSON values decoded and ``seed``/``format_version`` as ints.
-        problems: number of unreadable chunks, failed CRCs and malformed messages.
+        problem_list: every problem found so far (file damage at construction; value problems as
+            the messages are decoded by :meth:`updates`, :attr:`ground_truth`, :meth:`link_stats`).
         truncated: True when the file ended before its footer.
-        recovered: human-readable notes on what was skipped or recovered.
+        damaged: True when some bytes of the data section could not be read (truncation included).
         messages: every readable message, in file order.
+        expected_counts: messages per topic according to the summary's statistics when the
+            summary's CRC holds, else None (a truncated file has none).
     """
 
-    def __init__(self, path: str | os.PathLike, validate_schema: bool = False):
+    def __init__(self, path: str | os.PathLike, validate_schema: bool = False, limits: LogLimits | None = None):
         self.path = Path(path)
         if not self.path.is_file():
             raise LogError(f"no log file at {self.path}")
         self.validate_schema = validate_schema
-        self.problems = 0
+        self.limits = limits if limits is not None else DEFAULT_LIMITS
+        self.problem_list: list[LogProblem] = []
         self.truncated = False
-        self.recovered: list[str] = []
+        self.damaged = False
         self.metadata: dict[str, str] = {}
-        self.header: Header | None = None
+        self.header = None
         self.messages: list[RawMessage] = []
         self.schemas: dict[str, tuple[str, str]] = {}  # topic -> (schema name, schema encoding)
         self.encodings: dict[str, str] = {}  # topic -> message encoding
+        self.expected_counts: dict[str, int] | None = None
+        self.chunks_read = 0
         self._read()
         self.config = self._parse_config()
         self._ground_truth: Scene | None = None
+        self._ground_truth_read = False
         self._updates: list[ReceivedUpdate] | None = None
+        self._link_stats: list[dict] | None = None
+        self._decoded: dict[int, dict | None] = {}
+
+    # -- problems -------------------------------------------------------------------------------
+    @property
+    def problems(self) -> int:
+        """Number of problems found so far (``len(problem_list)``)."""
+        return len(self.problem_list)
+
+    @property
+    def recovered(self) -> list[str]:
+        """One line per problem (``str`` of each :class:`LogProblem`)."""
+        return [str(p) for p in self.problem_list]
+
+    def problem_counts(self) -> dict[str, int]:
+        """Problems so far by kind (see :data:`teleop_sim.log.problems.KINDS`)."""
+        return count_kinds(self.problem_list)
+
+    def _problem(self, kind: str, detail: str, topic: str | None = None, sequence: int | None = None) -> None:
+        self.problem_list.append(LogProblem(kind, detail, topic, sequence))
 
     # -- low level ------------------------------------------------------------------------------
-    def _problem(self, note: str) -> None:
-        self.problems += 1
-        self.recovered.append(note)
-
     def _read(self) -> None:
         data = self.path.read_bytes()
         if not data.startswith(MCAP_MAGIC):
             raise LogCorruptError(self.path, f"not an MCAP file: expected it to start with {MCAP_MAGIC!r}, "
                                              f"got {data[:len(MCAP_MAGIC)]!r} ({len(data)} bytes in all)")
-        reader = StreamReader(io.BytesIO(data), emit_chunks=True, validate_crcs=True)
-        schemas: dict[int, Schema] = {}
-        channels: dict[int, Channel] = {}
-        pending: list[Message] = []
-        chunks_ok = chunks_bad = 0
-        footer = False
-        records = reader.records
-        while True:
-            try:
-                record = next(records)
-            except StopIteration:
+        scan = scan_mcap(data)
+        self.problem_list.extend(scan.problems)
+        self.truncated, self.damaged, self.header = scan.truncated, scan.damaged, scan.header
+        self.chunks_read = len(scan.chunks)
+        self.used_chunk_index = scan.used_index
+        for md in scan.metadata:
+            if md.name == topics.SESSION_METADATA:
+                self.metadata = dict(md.metadata)
                 break
-            except Exception as e:  # truncation or damage outside chunks ends the stream
-                name = type(e).__name__
-                if name == "InvalidMagic" and self.header is None:
-                    raise LogCorruptError(self.path, f"not an MCAP file ({e})") from None
-                if name == "CRCValidationError":
-                    footer = True  # the stream stops at the data-end record; the data was all read
-                    self._problem(f"data section CRC mismatch ({e})")
-                else:
-                    self.truncated = True
-                    self._problem(f"file ends or is damaged after {chunks_ok} complete chunks ({name}: {e})")
-                break
-            if isinstance(record, Header):
-                self.header = record
-            elif isinstance(record, Chunk):
-                try:
-                    inner = breakup_chunk(record, validate_crc=True)
-                except Exception as e:
-                    chunks_bad += 1
-                    self._problem(f"chunk {chunks_ok + chunks_bad} skipped ({type(e).__name__}: {e})")
-                    continue
-                chunks_ok += 1
-                for r in inner:
-                    if isinstance(r, Schema):
-                        schemas[r.id] = r
-                    elif isinstance(r, Channel):
-                        channels[r.id] = r
-                    elif isinstance(r, Message):
-                        pending.append(r)
-            elif isinstance(r := record, Schema):
-                schemas[r.id] = r
-            elif isinstance(r, Channel):
-                channels[r.id] = r
-            elif isinstance(r, Message):
-                pending.append(r)
-            elif isinstance(r, Metadata):
-                if r.name == topics.SESSION_METADATA:
-                    self.metadata = dict(r.metadata)
-            elif isinstance(r, (DataEnd, Footer)):
-                footer = footer or isinstance(r, Footer)
-        if not footer and not self.truncated:
-            self.truncated = True
-            self._problem("file has no footer")
+        summary = scan.summary
+        channels = dict(scan.channels)
+        schemas = dict(scan.schemas)
+        if summary is not None:  # the summary (CRC valid) only fills in what the data section lost
+            for cid, ch in summary.channels.items():
+                channels.setdefault(cid, ch)
+            for sid, sch in summary.schemas.items():
+                schemas.setdefault(sid, sch)
         # Our writer registers the channels in TOPICS order (ids 1..n); a log whose first chunk
-        # (which holds them) was lost can still be decoded by that rule.
+        # (which holds them) was lost, without a valid summary, can still be decoded by that rule.
         fallback = {i + 1: t for i, t in enumerate(topics.TOPICS)}
         ours = self.header is not None and self.header.library == "teleop_sim"
-        unknown = 0
-        for m in pending:
+        unknown: dict[int, int] = {}
+        for m in scan.messages:
             ch = channels.get(m.channel_id)
             if ch is not None:
                 topic = ch.topic
@@ -181,25 +173,32 @@ class LogReader:
             elif ours and m.channel_id in fallback:
                 topic = fallback[m.channel_id]
             else:
-                unknown += 1
+                unknown[m.channel_id] = unknown.get(m.channel_id, 0) + 1
                 continue
             self.messages.append(RawMessage(topic, m.log_time, m.publish_time, m.sequence, bytes(m.data)))
-        if unknown:
-            self._problem(f"{unknown} messages on unknown channels skipped")
+        for cid, n in sorted(unknown.items()):
+            self._problem("unknown_channel", f"{n} messages on channel {cid}, which has no channel record, skipped")
+        if summary is not None and summary.statistics is not None:
+            self.expected_counts = {}
+            for cid, n in summary.statistics.channel_message_counts.items():
+                ch = channels.get(cid)
+                topic = ch.topic if ch is not None else (fallback.get(cid) if ours else None)
+                if topic is not None:
+                    self.expected_counts[topic] = self.expected_counts.get(topic, 0) + n
         if not self.metadata and not self.messages:
             raise LogCorruptError(self.path, "; ".join(self.recovered) or "no session metadata and no messages")
-        if self.problems:
+        if self.problem_list:
             counts = self.topic_counts()
             warnings.warn(
                 f"{self.path}: damaged log, recovered {len(self.messages)} messages "
-                f"({', '.join(f'{t}: {n}' for t, n in counts.items()) or 'none'}) from {chunks_ok} readable chunks; "
-                f"{'; '.join(self.recovered)}",
+                f"({', '.join(f'{t}: {n}' for t, n in counts.items()) or 'none'}) from {self.chunks_read} readable "
+                f"chunks; {'; '.join(self.recovered)}",
                 LogRecoveryWarning, stacklevel=3)
 
     def _parse_config(self) -> dict:
         md = self.metadata
         if not md:
-            self._problem("session metadata missing")
+            self._problem("metadata", f"session metadata record {topics.SESSION_METADATA!r} missing")
             return {}
         if md.get("format") != topics.FORMAT_NAME:
             raise LogVersionError(self.path, md.get("format"), topics.SUPPORTED_VERSIONS, what="format")
@@ -216,12 +215,12 @@ class LogReader:
                 try:
                     config[key] = json.loads(md[key])
                 except json.JSONDecodeError:
-                    self._problem(f"metadata {key!r} is not JSON")
+                    self._problem("metadata", f"metadata {key!r} is not JSON: {md[key][:60]!r}")
         if "seed" in md:
             try:
                 config["seed"] = int(md["seed"])
             except ValueError:
-                self._problem(f"metadata seed {md['seed']!r} is not an integer")
+                self._problem("metadata", f"metadata seed {md['seed']!r} is not an integer")
         return config
 
     # -- messages -------------------------------------------------------------------------------
@@ -229,17 +228,40 @@ class LogReader:
         """Stored messages of one topic, in file order."""
         return (m for m in self.messages if m.topic == topic)
 
-    def _decode_json(self, m: RawMessage) -> dict | None:
-        try:
-            d = loads(m.data)
-            if not isinstance(d, dict):
-                raise ValueError("not a JSON object")
-            if self.validate_schema:
-                validate_message(topics.SCHEMA_NAMES[m.topic], d)
-            return d
-        except Exception as e:
-            self._problem(f"malformed message on {m.topic} (sequence {m.sequence}): {type(e).__name__}: {e}")
+    def missing_counts(self) -> dict[str, int] | None:
+        """Messages per topic that the summary lists but could not be read (None without a
+        valid summary: then how many were lost is unknown)."""
+        if self.expected_counts is None:
             return None
+        got = self.topic_counts()
+        return {t: n - got.get(t, 0) for t, n in self.expected_counts.items() if n > got.get(t, 0)}
+
+    def _decode_json(self, m: RawMessage) -> dict | None:
+        """The message's JSON object, or None (counted as a problem, once per message)."""
+        key = id(m)
+        if key in self._decoded:
+            return self._decoded[key]
+        d = None
+        try:
+            if len(m.data) > self.limits.max_message_bytes:
+                raise BadMessageError("message_too_large", f"{len(m.data)} bytes, over the limit of "
+                                                           f"{self.limits.max_message_bytes} (LogLimits.max_message_bytes)")
+            try:
+                d = loads(m.data)
+            except ValueError as e:
+                raise BadMessageError("malformed_json", f"not JSON: {e}") from None
+            if not isinstance(d, dict):
+                raise BadMessageError("malformed_json", f"not a JSON object but {type(d).__name__}")
+            if self.validate_schema and m.topic in topics.SCHEMA_NAMES:
+                try:
+                    validate_message(topics.SCHEMA_NAMES[m.topic], d)
+                except ValueError as e:
+                    raise BadMessageError("schema", str(e)) from None
+        except BadMessageError as e:
+            self._problem(e.kind, e.detail, m.topic, m.sequence)
+            d = None
+        self._decoded[key] = d
+        return d
 
     def topic_counts(self) -> dict[str, int]:
         """Number of readable messages per topic."""
@@ -255,39 +277,64 @@ class LogReader:
             out[m.topic] = out.get(m.topic, 0) + len(m.data)
         return out
 
-    @property
-    def ground_truth(self) -> Scene:
-        """The room's ground truth (a :class:`inc3d.graph.Scene`)."""
-        if self._ground_truth is None:
+    def _warn_values(self, before: int, what: str) -> None:
+        new = [p for p in self.problem_list[before:] if p.kind not in FILE_KINDS]
+        if new:
+            counts = count_kinds(new)
+            warnings.warn(f"{self.path}: {len(new)} bad values skipped in {what} "
+                          f"({', '.join(f'{k}: {n}' for k, n in counts.items())}); e.g. {new[0]}",
+                          LogValueWarning, stacklevel=3)
+
+    def _read_ground_truth(self) -> Scene | None:
+        if not self._ground_truth_read:
+            self._ground_truth_read = True
+            before = len(self.problem_list)
             for m in self.iter_raw(topics.GROUND_TRUTH):
                 d = self._decode_json(m)
                 if d is None:
                     continue
                 try:
-                    self._ground_truth = decode_scene(d)
+                    self._ground_truth = decode_scene(d, self.problem_list, self.limits)
                     break
-                except Exception as e:
-                    self._problem(f"malformed ground truth: {type(e).__name__}: {e}")
-            if self._ground_truth is None:
-                raise LogError(f"{self.path}: no readable ground truth on {topics.GROUND_TRUTH}")
+                except BadMessageError as e:
+                    self._problem(e.kind, f"ground truth refused: {e.detail}", m.topic, m.sequence)
+            self._warn_values(before, "the ground truth")
         return self._ground_truth
 
+    @property
+    def ground_truth(self) -> Scene:
+        """The room's ground truth (a :class:`inc3d.graph.Scene`); bad objects and relations
+        of it are skipped and counted. Raises :class:`LogError` when there is none."""
+        gt = self._read_ground_truth()
+        if gt is None:
+            raise LogError(f"{self.path}: no readable ground truth on {topics.GROUND_TRUTH}")
+        return gt
+
     def updates(self) -> list[ReceivedUpdate]:
-        """All delivered updates in arrival order (ties broken by send counter)."""
+        """All delivered updates in arrival order (ties broken by send counter), with every value
+        checked: bad objects and relations are skipped, bad messages refused, an object id
+        already delivered by an earlier arrival skipped, and, when the log has a ground truth,
+        objects and relation ends that are not in it skipped; each counted in :attr:`problem_list`."""
         if self._updates is None:
+            gt = self._read_ground_truth()
+            before = len(self.problem_list)
             out = []
             for m in self.iter_raw(topics.UPDATES):
                 d = self._decode_json(m)
                 if d is None:
                     continue
                 try:
-                    update, sequence, _ = decode_update(d)
-                except Exception as e:
-                    self._problem(f"malformed update (sequence {m.sequence}): {type(e).__name__}: {e}")
+                    update, sequence, _ = decode_update(d, self.problem_list, self.limits)
+                except BadMessageError as e:
+                    self._problem(e.kind, f"update refused: {e.detail}", m.topic, m.sequence)
                     continue
                 out.append(ReceivedUpdate(update, int(m.publish_time_ns), int(m.log_time_ns), sequence))
             out.sort(key=lambda r: (r.arrival_time_ns, r.sequence))
-            self._updates = out
+            gt_ids = None if gt is None else {o.id for o in gt.objects}
+            screened = screen_updates([r.update for r in out], [r.sequence for r in out], gt_ids, self.problem_list,
+                                      topics.UPDATES)
+            self._updates = [r if u is r.update else r._replace(update=u) for r, u in zip(out, screened)]
+            self._warn_values(before, "the updates")
         return list(self._updates)
 
     def iter_updates(self) -> Iterator[ReceivedUpdate]:
@@ -295,19 +342,54 @@ class LogReader:
         yield from self.updates()
 
     def link_stats(self) -> list[dict]:
-        """Per-update link statistics (delivered and lost), sorted by send counter."""
-        out = [d for m in self.iter_raw(topics.LINK_STATS) if (d := self._decode_json(m)) is not None]
-        return sorted(out, key=lambda d: d.get("sequence", 0))
+        """Per-update link statistics (delivered and lost), sorted by send counter; a record
+        whose sequence, byte counts or lost flag are not of the documented types is refused."""
+        if self._link_stats is None:
+            before = len(self.problem_list)
+            out = []
+            for m in self.iter_raw(topics.LINK_STATS):
+                d = self._decode_json(m)
+                if d is None:
+                    continue
+                try:
+                    out.append(check_link_stats(d))
+                except BadMessageError as e:
+                    self._problem(e.kind, f"link statistics refused: {e.detail}", m.topic, m.sequence)
+            self._link_stats = sorted(out, key=lambda d: d["sequence"])
+            self._warn_values(before, "the link statistics")
+        return list(self._link_stats)
 
     def stream_frames(self) -> dict[str, dict[str, np.ndarray]]:
         """Comparison streams: name -> per-frame arrays (``send_time_ns``, ``arrival_time_ns``
         with -1 for lost frames, ``frame_bytes``, ``wire_bytes``, ``packets``, ``lost``), plus
-        ``rate_hz`` (0-d array)."""
+        ``rate_hz`` (0-d array). A batch whose arrays are not of the documented types and one
+        length is refused (``bad_field``)."""
         parts: dict[str, list[dict]] = {}
+        keys = ("send_time_ns", "frame_bytes", "wire_bytes", "packets", "lost", "arrival_time_ns")
         for m in self.iter_raw(topics.STREAM_FRAMES):
             d = self._decode_json(m)
-            if d is not None and "stream" in d:
-                parts.setdefault(d["stream"], []).append(d)
+            if d is None:
+                continue
+            try:
+                if not isinstance(d.get("stream"), str):
+                    raise BadMessageError("bad_field", f"stream must be a string, got {d.get('stream')!r}")
+                first = d.get("first_frame")
+                if isinstance(first, bool) or not isinstance(first, int) or first < 0:
+                    raise BadMessageError("bad_field", f"first_frame must be an integer >= 0, got {first!r}")
+                lengths = {k: len(d[k]) if isinstance(d.get(k), list) else None for k in keys}
+                if None in lengths.values() or len(set(lengths.values())) != 1:
+                    raise BadMessageError("bad_field", f"frame arrays must be lists of one length, got {lengths}")
+                for k in keys[:4]:  # type sets, not per-element isinstance: batches are long
+                    if not set(map(type, d[k])) <= {int} or (d[k] and min(d[k]) < 0):
+                        raise BadMessageError("bad_field", f"{k} must be integers >= 0")
+                if not set(map(type, d["lost"])) <= {bool}:
+                    raise BadMessageError("bad_field", "lost must be booleans")
+                if not set(map(type, d["arrival_time_ns"])) <= {int, type(None)}:
+                    raise BadMessageError("bad_field", "arrival_time_ns must be integers or null")
+            except BadMessageError as e:
+                self._problem(e.kind, f"stream frames refused: {e.detail}", m.topic, m.sequence)
+                continue
+            parts.setdefault(d["stream"], []).append(d)
         out = {}
         for name, batches in parts.items():
             batches.sort(key=lambda d: d["first_frame"])
@@ -317,7 +399,9 @@ class LogReader:
                 arrays[key] = np.array([v for b in batches for v in b[key]], dtype=dtype)
             arrays["arrival_time_ns"] = np.array(
                 [-1 if v is None else v for b in batches for v in b["arrival_time_ns"]], dtype=np.int64)
-            arrays["rate_hz"] = np.array(batches[0].get("rate_hz", 0.0))
+            rate = batches[0].get("rate_hz", 0.0)
+            arrays["rate_hz"] = np.array(float(rate) if isinstance(rate, (int, float)) and not isinstance(rate, bool)
+                                         else 0.0)
             out[name] = arrays
         return out
 

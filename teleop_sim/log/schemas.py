@@ -19,6 +19,7 @@ Non-finite numbers are refused on encoding (JSON has none).
 
 from __future__ import annotations
 
+import functools
 import json
 import operator
 from typing import Any, Sequence
@@ -26,8 +27,10 @@ from typing import Any, Sequence
 import numpy as np
 import orjson
 
-from inc3d.graph import Box, IncrementalUpdate, Relation, Scene, SceneObject
+from inc3d.graph import IncrementalUpdate, Relation, Scene, SceneObject
 from teleop_sim.log import topics
+from teleop_sim.log.errors import BadMessageError
+from teleop_sim.log.values import DEFAULT_LIMITS, LogLimits, check_scene, check_update
 
 #: Decimals kept for floats in encoded messages.
 FLOAT_DECIMALS = 4
@@ -153,11 +156,27 @@ def schema_for_topic(topic: str) -> str:
         raise KeyError(f"unknown topic {topic!r}; expected one of: {', '.join(topics.TOPICS)}") from None
 
 
-def validate_message(schema_name: str, message: dict) -> None:
-    """Validate a decoded message against its JSON Schema (raises jsonschema.ValidationError)."""
+@functools.lru_cache(maxsize=None)
+def _validator(schema_name: str):
     import jsonschema
 
-    jsonschema.validate(message, SCHEMAS[schema_name])
+    return jsonschema.Draft202012Validator(SCHEMAS[schema_name])
+
+
+def schema_errors(schema_name: str, message: Any) -> list[str]:
+    """Every way ``message`` breaks its JSON Schema, one line each (``path: reason``); empty when valid."""
+    out = []
+    for e in sorted(_validator(schema_name).iter_errors(message), key=lambda e: list(map(str, e.absolute_path))):
+        where = "/".join(map(str, e.absolute_path)) or "(message)"
+        out.append(f"{where}: {e.message}")
+    return out
+
+
+def validate_message(schema_name: str, message: dict) -> None:
+    """Validate a decoded message against its JSON Schema (raises ValueError naming every error)."""
+    errors = schema_errors(schema_name, message)
+    if errors:
+        raise ValueError(f"does not match {schema_name}: " + "; ".join(errors))
 
 
 def dumps(obj: Any) -> bytes:
@@ -169,7 +188,21 @@ def dumps(obj: Any) -> bytes:
 
 
 def loads(data: bytes | str) -> Any:
-    """Parse JSON bytes."""
+    """Parse JSON bytes. Strict JSON first (orjson); a text that only a lenient encoder writes
+    (``NaN``, ``Infinity``, as Python's ``json.dumps`` does) is parsed too, so that the value
+    checks can skip the objects that carry them instead of losing the whole message."""
+    try:
+        return orjson.loads(data)
+    except orjson.JSONDecodeError:
+        try:
+            return json.loads(data)
+        except (ValueError, TypeError):
+            pass
+        raise
+
+
+def loads_strict(data: bytes | str) -> Any:
+    """Parse JSON bytes as RFC 8259 JSON (no NaN or Infinity); raises ValueError."""
     return orjson.loads(data)
 
 
@@ -273,12 +306,6 @@ def _relations_text(relations: Sequence[Relation]) -> bytes:
         return dumps([[int(r.subject), int(r.predicate), int(r.object)] for r in relations])
 
 
-def _object_from_json(d: dict) -> SceneObject:
-    b = d["box"]
-    return SceneObject(d["id"], d["cls"], Box(b["centre"], b["size"], b["yaw"]), d.get("shape_feature"),
-                       d.get("asset_id"))
-
-
 _UPDATE_JSON = b'{"scene_id":%b,"step":%d,"sequence":%d,"send_time_ns":%d,"new_objects":[%b],"new_relations":%b}'
 
 
@@ -326,18 +353,31 @@ def _update_dict(update: IncrementalUpdate, sequence: int, send_time_ns: int) ->
     }
 
 
-def decode_update(data: bytes | dict) -> tuple[IncrementalUpdate, int, int]:
+def decode_update(data: bytes | dict, problems: list | None = None,
+                  limits: LogLimits = DEFAULT_LIMITS) -> tuple[IncrementalUpdate, int, int]:
     """Decode a ``teleop_sim.RobotUpdate`` message -> (update, sequence, send_time_ns).
 
-    Raises KeyError, TypeError or ValueError on a malformed message.
+    Every value is checked (:mod:`teleop_sim.log.values`). With ``problems`` (a list), a bad
+    object or relation is skipped and a :class:`~teleop_sim.log.problems.LogProblem` appended
+    (the good ones of the update are kept); without, the first bad one raises ValueError.
+
+    Raises:
+        BadMessageError (a ValueError): the message as a whole is unusable (not JSON, a missing
+            or mistyped field, a negative step, over ``limits``).
     """
-    d = loads(data) if isinstance(data, (bytes, bytearray, memoryview, str)) else data
-    update = IncrementalUpdate(
-        d["scene_id"], int(d["step"]),
-        [_object_from_json(o) for o in d["new_objects"]],
-        [Relation.from_list(r) for r in d["new_relations"]],
-    )
-    return update, int(d["sequence"]), int(d["send_time_ns"])
+    return check_update(_parse(data, limits), problems, limits)
+
+
+def _parse(data, limits: LogLimits):
+    if isinstance(data, (bytes, bytearray, memoryview, str)):
+        if len(data) > limits.max_message_bytes:
+            raise BadMessageError("message_too_large", f"{len(data)} bytes, over the limit of "
+                                                       f"{limits.max_message_bytes} (LogLimits.max_message_bytes)")
+        try:
+            return loads(data)
+        except ValueError as e:
+            raise BadMessageError("malformed_json", f"not JSON: {e}") from None
+    return data
 
 
 _SCENE_JSON = b'{"scene_id":%b,"room_type":%b,"floor":%b,"objects":[%b],"relations":%b}'
@@ -361,8 +401,8 @@ def _scene_dict(scene: Scene) -> dict:
     }
 
 
-def decode_scene(data: bytes | dict) -> Scene:
-    """Decode a ``teleop_sim.GroundTruth`` message into a :class:`inc3d.graph.Scene`."""
-    d = loads(data) if isinstance(data, (bytes, bytearray, memoryview, str)) else data
-    return Scene(d["scene_id"], d["room_type"], [_object_from_json(o) for o in d["objects"]],
-                 [Relation.from_list(r) for r in d["relations"]], d["floor"])
+def decode_scene(data: bytes | dict, problems: list | None = None, limits: LogLimits = DEFAULT_LIMITS) -> Scene:
+    """Decode a ``teleop_sim.GroundTruth`` message into a :class:`inc3d.graph.Scene`, checking
+    every value as :func:`decode_update` does (``problems``: skip and record bad objects and
+    relations; None: raise ValueError on the first)."""
+    return check_scene(_parse(data, limits), problems, limits)

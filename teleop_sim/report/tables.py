@@ -193,6 +193,9 @@ def link_table(sessions: pd.DataFrame, units: list[dict], method: str = "increme
     (passthrough if absent); then each comparison stream recorded in the logs: bytes per frame,
     offered load, delivery latency p50/p95 and frames lost. The scene-graph rows also give the share
     of ground-truth objects missing from the final scene and the F-score (what a lost update costs).
+    A session whose link statistics are incomplete (``link_stats_complete`` False: a truncated or
+    damaged log) is left out of bytes/msg and kbit/s; its loss is counted over the statistics
+    present; the ``link stats`` column says how many sessions that concerns.
     """
     s = _clean(sessions)
     if method not in set(s["method"]):
@@ -218,12 +221,24 @@ def link_table(sessions: pd.DataFrame, units: list[dict], method: str = "increme
         g = s[(s["link"] == link) & (s["method"] == method)]
         if not len(g):
             continue
+        # Sessions whose link statistics are incomplete (a truncated log) count for latency and
+        # accuracy, but not for bytes, bandwidth or loss: what is missing is missing, not lost.
+        complete = g["link_stats_complete"].fillna(True).astype(bool) if "link_stats_complete" in g else \
+            pd.Series(True, index=g.index)
+        gc = g[complete]
+        if "n_link_stats" in g:
+            n_stats, n_lost = g["n_link_stats"].fillna(0).sum(), g["n_link_lost"].fillna(0).sum()
+        else:
+            n_stats, n_lost = gc["n_sent"].sum(), gc["n_sent"].sum() - gc["n_updates"].sum()
         rows.append({"link": link, "stream": f"scene-graph updates ({label(method)})",
-                     "bytes/msg": g["wire_bytes_total"].sum() / max(g["n_updates"].sum(), 1),
-                     "offered kbit/s": 8e-3 * g["wire_bytes_total"].sum() / g["duration_s"].sum()
-                     if g["duration_s"].sum() > 0 else math.nan,
+                     "bytes/msg": gc["wire_bytes_total"].sum() / gc["n_updates"].sum()
+                     if gc["n_updates"].sum() > 0 else math.nan,
+                     "offered kbit/s": 8e-3 * gc["wire_bytes_total"].sum() / gc["duration_s"].sum()
+                     if gc["duration_s"].sum() > 0 else math.nan,
                      "latency p50 ms": g["latency_ms_p50"].mean(), "latency p95 ms": g["latency_ms_p95"].mean(),
-                     "lost %": 100.0 * (1 - g["n_updates"].sum() / max(g["n_sent"].sum(), 1)),
+                     "lost %": 100.0 * n_lost / n_stats if n_stats > 0 else math.nan,
+                     "link stats": "complete" if complete.all() else
+                     f"incomplete in {int((~complete).sum())} of {len(g)} sessions",
                      "missing objects %": 100.0 * g["n_missing"].sum() / max(g["n_objects_gt"].sum(), 1),
                      "F-score": float((g["fscore"] * g["n_objects_gt"]).sum() / max(g["n_objects_gt"].sum(), 1))})
         for (lk, name), acc in sorted(streams.items()):
