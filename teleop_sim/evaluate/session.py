@@ -73,6 +73,10 @@ class SessionData:
         streams: stream-comparison statistics, name -> dict (``bytes_per_msg``, ``wire_bytes_per_msg``,
             ``rate_hz``, ``frames``, ``lost``, ``offered_kbps``, ``latencies_ns``).
         source: path of the log, or None.
+        perception: what the rendered robot's simulator recorded (empty for an oracle log):
+            ``mode`` (``rendered``/``oracle``), ``diagnostics`` (``teleop_sim.NodeDiagnostic``
+            dicts), ``frames`` (``LogReader.perception_frames()`` arrays), ``attachments``
+            (name -> (media type, bytes): the sample frame).
         problem_counts: problems by kind (:data:`teleop_sim.log.problems.KINDS`) found reading the log.
         link_stats_complete: the log's link statistics cover every update sent (False when some
             are absent: a damaged or truncated log, or a log without the channel).
@@ -89,6 +93,7 @@ class SessionData:
     sent: int | None = None
     streams: dict[str, dict] = field(default_factory=dict)
     source: str | None = None
+    perception: dict = field(default_factory=dict)
     problem_counts: dict[str, int] = field(default_factory=dict)
     link_stats_complete: bool = True
     link_stats_missing: int = 0
@@ -104,16 +109,17 @@ class SessionData:
                                       f"{a.arrival_time_ns} ns, before its send time {a.send_time_ns} ns")
 
     def _screen(self) -> None:
-        """Skip (and count in ``problem_counts``/``problems``) objects not in the ground truth,
-        object ids delivered twice and relations naming an object outside the ground truth, so
+        """Skip (and count in ``problem_counts``/``problems``) object ids delivered twice and, in
+        an oracle session (node id = object id), objects not in the ground truth and relations
+        naming an object outside it, so
         that nothing is scored against an object that does not exist (a log read by
         :func:`load_session` was screened by the reader already; this finds nothing there)."""
         from teleop_sim.log.problems import count_kinds
         from teleop_sim.log.values import screen_updates
 
         found: list = []
-        screened = screen_updates([a.update for a in self.arrivals], [a.sequence for a in self.arrivals],
-                                  {o.id for o in self.ground_truth.objects}, found)
+        gt_ids = None if self.perception_mode == "rendered" else {o.id for o in self.ground_truth.objects}
+        screened = screen_updates([a.update for a in self.arrivals], [a.sequence for a in self.arrivals], gt_ids, found)
         if not found:
             return
         self.arrivals = [a if u is a.update else replace(a, update=u) for a, u in zip(self.arrivals, screened)]
@@ -151,6 +157,23 @@ class SessionData:
                 "n_messages_refused": sum(c.get(k, 0) for k in MESSAGE_KINDS),
                 "n_objects_skipped": sum(c.get(k, 0) for k in OBJECT_KINDS),
                 "n_relations_skipped": sum(c.get(k, 0) for k in RELATION_KINDS)}
+
+    @property
+    def perception_mode(self) -> str:
+        """``rendered`` or ``oracle`` (a log without the ``perception`` metadata is an oracle log)."""
+        meta = self.config.get("perception")
+        mode = meta.get("mode") if isinstance(meta, dict) else None
+        return str(mode or self.perception.get("mode") or "oracle")
+
+    def pairing(self):
+        """Robot node -> true object (:func:`teleop_sim.evaluate.pairing.pair_nodes`): through the
+        diagnostics of a rendered session, the identity for an oracle one."""
+        from teleop_sim.evaluate.pairing import NodePairing, pair_nodes
+
+        gt_ids = [o.id for o in self.ground_truth.objects]
+        if self.perception_mode == "rendered":
+            return pair_nodes(self.perception.get("diagnostics", []), gt_ids)
+        return NodePairing.for_identity(gt_ids)
 
     @property
     def room_type(self) -> str:
@@ -219,6 +242,8 @@ def load_session(path: str | Path) -> SessionData:
             received = list(reader.iter_updates())
             stats = list(reader.link_stats()) if hasattr(reader, "link_stats") else []
             streams = _read_streams(reader)
+            perception = {"diagnostics": reader.perception_nodes(), "frames": reader.perception_frames(),
+                          "attachments": dict(reader.attachments)} if hasattr(reader, "perception_nodes") else {}
     except EvaluationError:
         raise
     except Exception as e:  # noqa: BLE001 - any reader failure means the log is unusable
@@ -231,7 +256,9 @@ def load_session(path: str | Path) -> SessionData:
     if gt is None or len(getattr(gt, "objects", [])) == 0:
         raise EvaluationError(f"nothing usable in log {path}: no ground truth could be read "
                               f"({len(arrivals)} updates, {problems} unreadable records)")
-    if not arrivals:
+    meta = config.get("perception") if isinstance(config.get("perception"), dict) else {}
+    empty_by_perception = not stats and meta.get("mode") == "rendered"  # nothing confirmed: every object missed
+    if not arrivals and not empty_by_perception:
         raise EvaluationError(f"nothing usable in log {path}: no update could be read "
                               f"({problems} unreadable records)")
     missing = sum(1 for a in arrivals if a.wire_bytes < 0)
@@ -251,8 +278,9 @@ def load_session(path: str | Path) -> SessionData:
             f"last complete chunk when truncated); {problems} malformed or unreadable records skipped"
             + (f" ({kinds})" if kinds else "") + link), stacklevel=2)
     return SessionData(path.stem, gt, arrivals, config, problems, len(stats) if complete else None,
-                       streams, str(path), counts, complete, missing, len(stats),
-                       sum(1 for d in stats if d["lost"]))
+                       streams, str(path), perception, problem_counts=counts, link_stats_complete=complete,
+                       link_stats_missing=missing, n_link_stats=len(stats),
+                       n_link_lost=sum(1 for d in stats if d["lost"]))
 
 
 def _read_streams(reader) -> dict[str, dict]:

@@ -40,7 +40,7 @@ from teleop_sim.log.scan import MCAP_MAGIC, scan_mcap
 from teleop_sim.log.schemas import decode_scene, decode_update, loads, validate_message
 from teleop_sim.log.values import DEFAULT_LIMITS, LogLimits, check_link_stats, screen_updates
 
-_JSON_KEYS = ("link", "noise", "robot", "streams", "versions")
+_JSON_KEYS = ("link", "noise", "robot", "streams", "versions", "perception")
 
 
 class ReceivedUpdate(NamedTuple):
@@ -90,6 +90,8 @@ class LogReader:
         messages: every readable message, in file order.
         expected_counts: messages per topic according to the summary's statistics when the
             summary's CRC holds, else None (a truncated file has none).
+        attachments: MCAP attachments by name -> ``(media_type, bytes)`` (a rendered session's
+            sample frame, :data:`teleop_sim.log.topics.SAMPLE_ATTACHMENTS`).
     """
 
     def __init__(self, path: str | os.PathLike, validate_schema: bool = False, limits: LogLimits | None = None):
@@ -104,6 +106,7 @@ class LogReader:
         self.metadata: dict[str, str] = {}
         self.header = None
         self.messages: list[RawMessage] = []
+        self.attachments: dict[str, tuple[str, bytes]] = {}
         self.schemas: dict[str, tuple[str, str]] = {}  # topic -> (schema name, schema encoding)
         self.encodings: dict[str, str] = {}  # topic -> message encoding
         self.expected_counts: dict[str, int] | None = None
@@ -157,6 +160,8 @@ class LogReader:
                 channels.setdefault(cid, ch)
             for sid, sch in summary.schemas.items():
                 schemas.setdefault(sid, sch)
+        for att in scan.attachments:
+            self.attachments[att.name] = (att.media_type, bytes(att.data))
         # Our writer registers the channels in TOPICS order (ids 1..n); a log whose first chunk
         # (which holds them) was lost, without a valid summary, can still be decoded by that rule.
         fallback = {i + 1: t for i, t in enumerate(topics.TOPICS)}
@@ -313,8 +318,8 @@ class LogReader:
     def updates(self) -> list[ReceivedUpdate]:
         """All delivered updates in arrival order (ties broken by send counter), with every value
         checked: bad objects and relations are skipped, bad messages refused, an object id
-        already delivered by an earlier arrival skipped, and, when the log has a ground truth,
-        objects and relation ends that are not in it skipped; each counted in :attr:`problem_list`."""
+        already delivered by an earlier arrival skipped, and, when the log has a ground truth and
+        is an oracle log (node id = object id), objects and relation ends that are not in it skipped; each counted in :attr:`problem_list`."""
         if self._updates is None:
             gt = self._read_ground_truth()
             before = len(self.problem_list)
@@ -330,7 +335,11 @@ class LogReader:
                     continue
                 out.append(ReceivedUpdate(update, int(m.publish_time_ns), int(m.log_time_ns), sequence))
             out.sort(key=lambda r: (r.arrival_time_ns, r.sequence))
-            gt_ids = None if gt is None else {o.id for o in gt.objects}
+            perception = self.config.get("perception")
+            rendered = isinstance(perception, dict) and perception.get("mode") == "rendered"
+            # a rendered robot numbers its nodes itself: they are paired through the diagnostics,
+            # so only an oracle log's node ids must be ground-truth ids
+            gt_ids = None if gt is None or rendered else {o.id for o in gt.objects}
             screened = screen_updates([r.update for r in out], [r.sequence for r in out], gt_ids, self.problem_list,
                                       topics.UPDATES)
             self._updates = [r if u is r.update else r._replace(update=u) for r, u in zip(out, screened)]
@@ -404,6 +413,29 @@ class LogReader:
                                          else 0.0)
             out[name] = arrays
         return out
+
+    def perception_nodes(self) -> list[dict]:
+        """Per-node perception diagnostics (``teleop_sim.NodeDiagnostic`` dicts) in emission order;
+        empty for an oracle or version-1 log."""
+        out = [d for m in self.iter_raw(topics.PERCEPTION_NODES) if (d := self._decode_json(m)) is not None]
+        return sorted(out, key=lambda d: (d.get("emit_time_ns", 0), d.get("node_id", 0)))
+
+    def perception_frames(self) -> dict[str, np.ndarray]:
+        """The robot's processed frames: ``index`` (F,) int64, ``time_ns`` (F,) int64, ``true_pose``
+        and ``est_pose`` (F, 3) float64 (x, y m, yaw rad), ``skipped`` (F,) object (None or the
+        reason); every array empty for an oracle or version-1 log."""
+        batches = [d for m in self.iter_raw(topics.PERCEPTION_FRAMES) if (d := self._decode_json(m)) is not None]
+        batches.sort(key=lambda d: d.get("first_frame", 0))
+        try:
+            return {"index": np.array([v for b in batches for v in b["index"]], dtype=np.int64),
+                    "time_ns": np.array([v for b in batches for v in b["time_ns"]], dtype=np.int64),
+                    "true_pose": np.array([v for b in batches for v in b["true_pose"]], dtype=np.float64).reshape(-1, 3),
+                    "est_pose": np.array([v for b in batches for v in b["est_pose"]], dtype=np.float64).reshape(-1, 3),
+                    "skipped": np.array([v for b in batches for v in b["skipped"]], dtype=object)}
+        except (KeyError, TypeError, ValueError) as e:
+            self._problem("bad_field", f"perception frames refused: {type(e).__name__}: {e}", topics.PERCEPTION_FRAMES)
+            return {"index": np.zeros(0, np.int64), "time_ns": np.zeros(0, np.int64),
+                    "true_pose": np.zeros((0, 3)), "est_pose": np.zeros((0, 3)), "skipped": np.zeros(0, object)}
 
     def time_range_ns(self) -> tuple[int, int]:
         """(first, last) log_time over all messages, integer nanoseconds."""

@@ -9,7 +9,8 @@ flipped bytes, a cut), it **resynchronises** on the next good record and reports
   and checks it;
 - otherwise it **searches forward** for the next position holding a valid record: a chunk
   (opcode 0x06 with a plausible length and compression whose records decompress and match the
-  chunk's CRC), a metadata record (0x0C that parses to exactly its length) or the data-end record.
+  chunk's CRC), a metadata record (0x0C that parses to exactly its length) or the data-end record
+  (an attachment after damage is found through the summary's attachment index only).
 
 The summary never overrides the records it describes: schemas and channels come from the data
 section first (the summary only fills in ids the data section lost), a summary that fails its CRC
@@ -66,6 +67,7 @@ class Summary:
     statistics: Statistics | None = None
     chunk_indexes: list[ChunkIndex] = field(default_factory=list)
     metadata_offsets: list[int] = field(default_factory=list)
+    attachment_offsets: list[int] = field(default_factory=list)
     start: int = 0  # offset of the summary section (the data section ends 13 bytes earlier)
 
 
@@ -76,6 +78,7 @@ class ScanResult:
     Attributes:
         header: the MCAP header, or None when unreadable.
         metadata: metadata records in file order.
+        attachments: attachment records in file order.
         schemas, channels: from the data section (chunks and top level), by id.
         messages: every message of every readable chunk (and top-level message), in file order.
         chunks: (offset, end) of each chunk read.
@@ -88,6 +91,7 @@ class ScanResult:
 
     header: Header | None = None
     metadata: list[Metadata] = field(default_factory=list)
+    attachments: list[Attachment] = field(default_factory=list)
     schemas: dict[int, Schema] = field(default_factory=dict)
     channels: dict[int, Channel] = field(default_factory=dict)
     messages: list[Message] = field(default_factory=list)
@@ -217,6 +221,8 @@ def _read_summary(data: bytes, footer: Footer, out: ScanResult) -> Summary | Non
                 summary.chunk_indexes.append(record)
             elif isinstance(record, MetadataIndex):
                 summary.metadata_offsets.append(record.offset)
+            elif isinstance(record, AttachmentIndex):
+                summary.attachment_offsets.append(record.offset)
     except _Bad as e:
         out.problems.append(LogProblem("summary_unreadable", f"summary record at offset {pos} does not parse "
                                                              f"({e.reason}); summary ignored", offset=pos))
@@ -238,7 +244,7 @@ def scan_mcap(data: bytes) -> ScanResult:
     if summary is not None:
         limit = summary.start
         targets = sorted({c.chunk_start_offset for c in summary.chunk_indexes} | set(summary.metadata_offsets)
-                         | {summary.start - 13})
+                         | set(summary.attachment_offsets) | {summary.start - 13})
     pos = len(MCAP_MAGIC)
     data_end = None
     parsed = None
@@ -270,6 +276,8 @@ def scan_mcap(data: bytes) -> ScanResult:
                 _keep(r, out)
         elif isinstance(record, Metadata):
             out.metadata.append(record)
+        elif isinstance(record, Attachment):
+            out.attachments.append(record)
         elif isinstance(record, DataEnd):
             data_end = (pos, record)
             break
