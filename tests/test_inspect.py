@@ -125,3 +125,17 @@ def test_inspect_help_lists_validate(argv, capsys):
     with pytest.raises(SystemExit) as e:
         main(argv)
     assert e.value.code == 0 and "--validate" in capsys.readouterr().out
+
+
+def test_a_rendered_log_with_its_own_node_ids_is_valid(tmp_path, monkeypatch):
+    """A rendered robot numbers its nodes itself: they need not be ground-truth ids."""
+    import sys
+
+    import fake_perception
+
+    monkeypatch.setitem(sys.modules, "teleop_sim.perception", fake_perception)
+    scene = fake_scene(seed=2, n_objects=9, feature_dim=8, room_type="bedroom", relation_radius=3.0)
+    cfg = SessionConfig(perception_mode="rendered", streams=())
+    perceived = fake_perception.perceive_session(scene, None, seed=11)
+    record_session(scene, tmp_path / "r.mcap", cfg, seed=5, perceived=perceived)
+    assert validate_log(tmp_path / "r.mcap") == []
