@@ -242,8 +242,11 @@ def link_table(sessions: pd.DataFrame, units: list[dict], method: str = "increme
                      "lost %": 100.0 * n_lost / n_stats if n_stats > 0 else math.nan,
                      "link stats": "complete" if complete.all() else
                      f"incomplete in {int((~complete).sum())} of {len(g)} sessions",
-                     "missing objects %": 100.0 * g["n_missing"].sum() / max(g["n_objects_gt"].sum(), 1),
-                     "F-score": float((g["fscore"] * g["n_objects_gt"]).sum() / max(g["n_objects_gt"].sum(), 1))})
+                     # sessions without ground truth (n_objects_gt 0) have no accuracy: NaN, not 0
+                     "missing objects %": 100.0 * g["n_missing"].sum() / g["n_objects_gt"].sum()
+                     if g["n_objects_gt"].sum() > 0 else float("nan"),
+                     "F-score": float((pd.to_numeric(g["fscore"]).fillna(0) * g["n_objects_gt"]).sum()
+                                      / g["n_objects_gt"].sum()) if g["n_objects_gt"].sum() > 0 else float("nan")})
         for (lk, name), acc in sorted(streams.items()):
             if lk != link:
                 continue
