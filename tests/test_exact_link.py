@@ -91,3 +91,37 @@ def test_trace_period_is_the_last_timestamp():
                                   np.array([2, 9, 11, 14, 18, 20]) * MS)
     np.testing.assert_array_equal(trace.first_opportunity_after(np.array([9 * MS, 11 * MS, 18 * MS])), [4, 5, 8])
     assert trace.mean_rate_bps == pytest.approx(4 * OPPORTUNITY_BYTES * 8 / 0.009)
+
+
+def test_vectorised_and_event_loop_agree_per_message_under_loss():
+    link = make_link("netem", rate_mbps=20, delay_ms=7, loss="bernoulli", loss_rate=0.15, mtu_bytes=1000,
+                     header_bytes=28)
+    rng = np.random.default_rng(4)
+    send = np.sort(rng.integers(0, 2_000 * MS, 300))
+    payload = rng.choice([0, 500, 972, 973, 3000, 9000], 300)
+    a = link.transmit(send, payload, seed=6)
+    b = link.transmit(send, payload, seed=6, force_event_loop=True)
+    for name in ("lost", "lost_packets", "packets", "wire_bytes", "arrival_time_ns", "depart_time_ns"):
+        np.testing.assert_array_equal(getattr(a, name), getattr(b, name), err_msg=name)
+    # a message is lost exactly when one of its packets is
+    np.testing.assert_array_equal(a.lost, a.lost_packets > 0)
+    assert 0 < a.lost.sum() < 300 and (a.lost_packets > 1).any()
+    rec = a.record(int(np.flatnonzero(a.lost)[0]))
+    assert rec["lost"] and rec["arrival_time_ns"] is None and rec["delay_ns"] is None
+    ok = int(np.flatnonzero(~a.lost)[0])
+    assert a.record(ok)["delay_ns"] == int(a.arrival_time_ns[ok] - send[ok]) == int(a.delay_ns[ok])
+    np.testing.assert_array_equal(a.delay_ns[a.lost], -1)
+
+
+def test_in_order_arrivals_never_decrease_among_delivered_messages():
+    link = make_link("netem", delay_ms=20, jitter_ms=15, loss="bernoulli", loss_rate=0.2)
+    send = np.arange(300) * MS
+    d = link.transmit(send, np.full(300, 100), seed=1)
+    ok = ~d.lost
+    assert np.all(np.diff(d.arrival_time_ns[ok]) >= 0)
+    np.testing.assert_array_equal(d.arrival_time_ns[d.lost], -1)
+    free = make_link("netem", delay_ms=20, jitter_ms=15, loss="bernoulli", loss_rate=0.2, in_order=False)
+    f = free.transmit(send, np.full(300, 100), seed=1)
+    np.testing.assert_array_equal(f.lost, d.lost)  # same loss draws
+    # in order = the running maximum of the free arrivals, over delivered messages only
+    np.testing.assert_array_equal(d.arrival_time_ns[ok], np.maximum.accumulate(f.arrival_time_ns[ok]))

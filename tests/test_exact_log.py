@@ -188,3 +188,19 @@ def test_arrival_order_with_a_tie_and_sorted_side_channels(tmp_path):
     np.testing.assert_array_equal(pc["frame_bytes"], 1000 + np.arange(9))
     np.testing.assert_array_equal(pc["arrival_time_ns"], [9, 109, 209, 309, -1, 509, 609, 709, 809])
     np.testing.assert_array_equal(pc["lost"], np.arange(9) == 4)
+
+
+def test_counts_bytes_and_time_range_are_exact(tmp_path, log_bytes):
+    path = tmp_path / "s.mcap"
+    path.write_bytes(log_bytes)
+    r = LogReader(path)
+    assert r.problems == 0 and not r.truncated
+    assert r.topic_counts() == {topics.GROUND_TRUTH: 1, topics.UPDATES: 4, topics.LINK_STATS: 60,
+                                topics.STREAM_FRAMES: 3}
+    sizes = {}
+    for m in r.messages:
+        sizes[m.topic] = sizes.get(m.topic, 0) + len(m.data)
+    assert r.topic_bytes() == sizes
+    assert r.time_range_ns() == (0, 900)  # ground truth at 0, the last update arrives at 900 ns
+    assert r.config["seed"] == 3 and r.ground_truth.scene_id == "room-x"
+    assert [o.id for o in r.ground_truth.objects] == IDS

@@ -108,3 +108,17 @@ def test_surface_samples_lie_on_the_triangles_and_follow_area():
     assert np.all(b[:, 1] >= 0) and np.all(b[:, 2] >= 2) and np.all(b[:, 1] + b[:, 2] - 2 <= 3 + 1e-12)
     assert small.mean() == pytest.approx(0.1, abs=0.01)  # std of the fraction is 0.002
     np.testing.assert_array_equal(sample_surface(v, f, n=50, seed=11), sample_surface(v, f, n=50, seed=11))
+
+
+def test_placed_mesh_samples_lie_on_the_rotated_scaled_box():
+    import trimesh
+
+    from inc3d.metrics import sample_placed_mesh
+
+    box = Box([1.5, -0.5, 0.3], [2.0, 0.5, 0.25], math.radians(35))
+    pts = sample_placed_mesh(trimesh.creation.box(extents=(1.0, 1.0, 1.0)), box.transform(), n=4000, seed=2)
+    local = (pts - box.centre) @ box.rotation() / box.size  # back in the unit-box frame
+    np.testing.assert_allclose(np.abs(local).max(axis=1), 0.5, atol=1e-9)  # every point on a face
+    # faces by area in metres: the two 2.0 x 0.5 faces hold 1.0 / (2 * (1.0 + 0.5 + 0.125)) of the samples
+    on_z = np.isclose(np.abs(local[:, 2]), 0.5, atol=1e-9)
+    assert on_z.mean() == pytest.approx(1.0 / 1.625, abs=0.025)

@@ -177,3 +177,26 @@ def test_box_decoder_yaw_from_the_most_likely_bin():
     with torch.no_grad():
         boxes, _ = net.decode(torch.randn(1, 8), torch.randn(1, 8), c, b, f)
     assert float(boxes[0, 6]) == pytest.approx(math.radians(5 * 15 + 3.75), abs=1e-5)
+
+
+def test_shape_decoder_residual_from_set_outputs_and_layout_detached():
+    net = _decoder_net(yaw_bins=0)
+    _set_output(net.shape_decoder.net, [0.5, -1.0, 0.25, 2.0])
+    _set_output(net.shape_decoder.local_net, [0.1, 0.1, 0.1, 0.1])
+    objs = [_obj(14, "chair", 1.0, 2.0), _obj(3, "table", -1.0, 0.5)]
+    c, b, f = _inputs(objs)
+    with torch.no_grad():
+        _, feats = net.decode(torch.randn(2, 8), torch.randn(2, 8), c, b, f)
+    # identity stats: f = f_in + d (net + local_net)
+    torch.testing.assert_close(feats, f + torch.tensor([0.6, -0.9, 0.35, 2.1]), atol=1e-6, rtol=1e-6)
+    # the shape loss does not move the layout head
+    net2 = _decoder_net(yaw_bins=0)
+    net2.train()
+    with torch.no_grad():  # residual heads start at zero; make the shape head read its inputs
+        for head in (net2.shape_decoder.net, net2.shape_decoder.local_net, net2.box_decoder.net):
+            head[-1].weight.normal_(0.0, 0.5)
+    h, eg = torch.randn(2, 8), torch.randn(2, 8)
+    boxes, feats = net2.decode(h, eg, c, b, f)
+    feats.sum().backward()
+    assert all(p.grad is None or float(p.grad.abs().sum()) == 0.0 for p in net2.box_decoder.parameters())
+    assert any(p.grad is not None and float(p.grad.abs().sum()) > 0 for p in net2.shape_decoder.parameters())

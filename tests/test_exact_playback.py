@@ -112,3 +112,37 @@ def test_update_rows_realtime_timeline():
     assert list(u["n_placed"]) == [2, 0] and list(u["n_scene"]) == [2, 2]
     afap = _run("afap").updates
     assert list(afap["start_ns"]) == [30 * MS, 32 * MS] and list(afap["latency_ns"]) == [32 * MS, 7 * MS]
+
+
+def test_session_summary_timing_and_scene_means():
+    res = _run()
+    s, u = res.summary, res.updates
+    assert s["compute_s_mean"] == pytest.approx(0.002) and s["compute_hz"] == pytest.approx(500.0)
+    assert s["update_rate_hz"] == pytest.approx(1e9 / (15 * MS))
+    assert s["latency_ms_p50"] == pytest.approx(19.5) and s["latency_ms_mean"] == pytest.approx(19.5)
+    assert s["link_ms_p50"] == pytest.approx(17.5) and s["queue_ms_mean"] == 0.0
+    obj = res.objects.set_index("object_id")
+    # the scene means cover what has been placed (17 and 4), the object means every GT object
+    assert u["scene_cd"][1] == pytest.approx((obj.loc[17, "cd"] + obj.loc[4, "cd"]) / 2)
+    assert u["scene_fscore"][1] == pytest.approx((obj.loc[17, "fscore"] + 1.0) / 2)
+    assert s["cd"] == pytest.approx(obj["cd"].mean()) and s["fscore"] == pytest.approx(obj["fscore"].mean())
+
+
+def test_missing_node_noise_counts_exactly():
+    from inc3d.noise import NoiseConfig
+
+    gt = _scene()
+    by = gt.object_by_id()
+    u0 = IncrementalUpdate("room-e", 0, [by[17], by[4]], [])
+    u1 = IncrementalUpdate("room-e", 1, [by[230]], [Relation(230, 4, 4)])
+    session = SessionData("s-n", gt, [Arrival(u0, 0, 30 * MS, 0, 1000), Arrival(u1, 40 * MS, 45 * MS, 1, 2500)],
+                          {}, sent=3)
+    clock = Clock()
+    res = evaluate_session(session, Scripted(clock, {}), "scripted", EMPTY_ASSETS, NoiseConfig("missing_node", 0.34),
+                           EvalConfig(n_points=100), clock=clock)
+    s, obj = res.summary, res.objects.set_index("object_id")
+    assert (s["noise_items"], s["noise_corrupted"], s["n_removed_noise"]) == (3, 1, 1)  # floor(0.34 * 3)
+    removed = [i for i in obj.index if obj.loc[i, "removed_by_noise"]]
+    assert len(removed) == 1 and removed[0] in (17, 4, 230)
+    assert obj.loc[removed[0], "missing"] and obj.loc[removed[0], "received"]
+    assert (s["n_missing"], s["n_lost_link"]) == (2, 1)  # the removed one and the lamp never sent

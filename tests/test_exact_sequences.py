@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from inc3d.datasets.sequences import SequenceConfig, build_sequence, plan_sequence
+from inc3d.datasets.sequences import SequenceConfig, build_sequence, greedy_tour, plan_sequence, two_opt_pass
 from inc3d.graph import Box, Relation, Scene, SceneObject
 
 ALL_ADJACENT = SequenceConfig(eps=0.25, adjacency_distance=100.0, adjacency_metric="centre")
@@ -135,3 +135,33 @@ def test_greedy_and_2opt_match_naive_loops_on_random_rooms(seed):
     greedy = _naive_greedy(centres, adj, plan.entry)
     assert plan.greedy_order.tolist() == greedy
     assert plan.order.tolist() == _naive_two_opt(greedy, centres, adj)
+
+
+def test_2opt_reverses_the_open_end_after_an_earlier_move():
+    # every cluster adjacent; after earlier moves of the pass, a move that reverses the path up to
+    # its open end (j = K - 1, no successor) shortens it: the delta there has no d(c, next) term
+    centres = np.array([[4, 4], [3, 8], [3, 5], [3, 4], [8, 1], [5, 3]], dtype=float)
+    adj = ~np.eye(6, dtype=bool)
+    greedy = greedy_tour(centres, adj, 0)
+    assert greedy.tolist() == [0, 3, 2, 5, 4, 1]
+    order = two_opt_pass(greedy, centres, adj)
+    assert order.tolist() == _naive_two_opt(greedy.tolist(), [tuple(c) for c in centres], adj.tolist())
+    assert order.tolist() == [0, 1, 2, 3, 5, 4]
+    assert _length(centres, order.tolist()) < _length(centres, greedy.tolist()) - 1.0
+
+
+def test_greedy_and_2opt_match_naive_loops_on_many_integer_layouts():
+    """Integer coordinates make distance ties common; half the layouts restrict adjacency."""
+    for seed in range(150):
+        rng = np.random.default_rng(1000 + seed)
+        k = int(rng.integers(4, 9))
+        centres = rng.integers(0, 9, (k, 2)).astype(float)
+        adj = ~np.eye(k, dtype=bool)
+        if seed % 2:
+            adj = rng.random((k, k)) < 0.6
+            adj = (adj | adj.T) & ~np.eye(k, dtype=bool)
+        entry = int(rng.integers(k))
+        pts = [tuple(c) for c in centres]
+        greedy = greedy_tour(centres, adj, entry)
+        assert greedy.tolist() == _naive_greedy(pts, adj.tolist(), entry), seed
+        assert two_opt_pass(greedy, centres, adj).tolist() == _naive_two_opt(greedy.tolist(), pts, adj.tolist()), seed

@@ -74,3 +74,24 @@ def test_export_param7_and_8points_follow_the_zup_box(tmp_path):
         np.testing.assert_allclose(b.box.as_array(), o.box.as_array(), atol=1e-9)
     assert back.relations == [Relation(6, 9, 58)]
 
+
+
+def test_skipped_classes_unknown_edges_and_asset_ids_counted_exactly(tmp_path):
+    objects = {"12": "chair", "5": "spaceship", "40": "floor", "9": "table", "77": "spaceship"}
+    rels = [[12, 5, 1, PREDICATES[0]], [77, 9, 2, PREDICATES[1]], [12, 9, 3, PREDICATES[2]],
+            [40, 12, 4, PREDICATES[3]], [9, 12, 5, PREDICATES[4]]]
+    boxes = {k: {"param7": [0.5, 0.8, 0.4, 1.0 + int(k), 0.0, 2.0, 0.1]} for k in objects}
+    boxes["12"]["model_path"] = "meshes/abc123.ply"
+    boxes["9"]["model_path"] = r"C:\data\3D-FUTURE\f00d-jid\raw_model.obj"
+    boxes["300"] = {"param7": [1, 1, 1, 0, 0, 0, 0]}  # a box without a node
+    rp, bp = tmp_path / "relationships_all_train.json", tmp_path / "obj_boxes_all_train.json"
+    rp.write_text(json.dumps({"scans": [{"scan": "LivingDiningRoom-3", "objects": objects, "relationships": rels}]}))
+    bp.write_text(json.dumps({"LivingDiningRoom-3": boxes}))
+    (scene,), report = read_sgfront_report(rp, bp, skip_unknown=True)
+    assert [o.id for o in scene.objects] == [9, 12]
+    assert {o.id: o.asset_id for o in scene.objects} == {12: "abc123", 9: "f00d-jid"}
+    assert scene.room_type == "livingroom"  # 'all' is not a room type: from the scan prefix
+    assert report.unknown_classes == {"spaceship": 2}
+    assert (report.unknown_edges, report.floor_nodes, report.floor_edges) == (2, 1, 1)
+    assert (report.objects, report.relations, report.boxes_without_node) == (2, 2, 1)
+    assert [(r.subject, r.predicate, r.object) for r in scene.relations] == [(12, 2, 9), (9, 4, 12)]

@@ -17,6 +17,8 @@ Usage (from the repository root)::
     python tools/mutation_audit.py metrics noise   # some areas (see AREAS)
     python tools/mutation_audit.py --list          # print the mutations only
     python tools/mutation_audit.py --only-existing # run the tests without tests/test_exact_*.py
+    python tools/mutation_audit.py --round1        # only the first-round list (86 mutations)
+    python tools/mutation_audit.py --round2        # only the 11 added with the second round of tests
 
 It prints one line per mutation and then ``killed/total`` per module. The source files are
 restored even on Ctrl-C; ``git diff`` after a run should be empty.
@@ -49,7 +51,7 @@ class Mutation:
     occurrence: int = 1
 
 
-#: area -> test files that guard it (existing tests, then this audit's exact tests).
+#: area -> (existing test files, this audit's exact test files) that guard it.
 AREAS: dict[str, tuple[list[str], list[str]]] = {
     "metrics": (["tests/test_metrics.py"], ["tests/test_exact_metrics.py"]),
     "noise": (["tests/test_noise.py"], ["tests/test_exact_noise.py"]),
@@ -257,6 +259,46 @@ MUTATIONS: dict[str, list[Mutation]] = {
 }
 
 
+#: Mutations added after the exact tests were written, to check the tests added in that round;
+#: the before/after numbers in the report refer to the 86 above.
+ROUND_2: dict[str, list[Mutation]] = {
+    "metrics": [
+        M(MET, "v = np.asarray(mesh.vertices, dtype=np.float64) @ t[:3, :3].T + t[:3, 3]",
+          "v = np.asarray(mesh.vertices, dtype=np.float64) @ t[:3, :3] + t[:3, 3]", "placed mesh: rotation transposed"),
+    ],
+    "noise": [
+        M(NOI, "u.new_objects = [o for o in u.new_objects if o.id not in gone]", "u.new_objects = list(u.new_objects)",
+          "missing_node drops the edges but keeps the node"),
+    ],
+    "link": [
+        M(LNK, "offsets = np.concatenate([[0], np.cumsum(k)[:-1]])", "offsets = np.concatenate([[0], np.cumsum(k)[1:]])",
+          "vectorised lost packets summed over the wrong message"),
+        M(LNK, "arrival[ok] = np.maximum.accumulate(arrival[ok])", "arrival = np.maximum.accumulate(arrival)",
+          "in-order running max includes lost messages"),
+    ],
+    "log": [
+        M(RDR, "times = [m.log_time_ns for m in self.messages]", "times = [m.publish_time_ns for m in self.messages]",
+          "time range from publish times"),
+    ],
+    "playback": [
+        M(PLB, "\"scene_cd\": _mean([v[0] for v in shape.values()])", "\"scene_cd\": _mean([c for c, _ in step_shape])",
+          "scene CD over this update only"),
+        M(PLB, "\"latency_ms_p50\": _pctl(updates[\"latency_ns\"] / 1e6, 50)",
+          "\"latency_ms_p50\": _pctl(updates[\"latency_ns\"] / 1e3, 50)", "latency p50 in microseconds"),
+    ],
+    "nn": [
+        M(DEC, "code = feat.box_code(boxes.detach())", "code = feat.box_code(boxes)", "shape loss moves the layout head"),
+        M(DEC, "base = f_code if self.residual else torch.zeros_like(f_code)", "base = torch.zeros_like(f_code)",
+          "shape head not residual"),
+    ],
+    "sgfront": [
+        M(SGF, "why = dropped.get(s) or dropped.get(o)", "why = dropped.get(s)", "edge whose object was skipped is kept"),
+        M(SGF, "        return p.stem\n", "        return p.name\n", "asset id keeps the .ply suffix"),
+    ],
+    "sequences": [],
+}
+
+
 def _apply(text: str, m: Mutation) -> str | None:
     start = -1
     for _ in range(m.occurrence):
@@ -268,7 +310,7 @@ def _apply(text: str, m: Mutation) -> str | None:
 
 def _tests(area: str, only_existing: bool) -> list[str]:
     existing, exact = AREAS[area]
-    files = existing + ([] if only_existing else exact)
+    files = ([] if only_existing else exact) + existing  # the exact tests first: they are the fast ones
     return [f for f in files if (ROOT / f).is_file()]
 
 
@@ -291,9 +333,16 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("areas", nargs="*", help=f"areas to audit (default all): {', '.join(MUTATIONS)}")
     ap.add_argument("--list", action="store_true", help="print the mutations and exit")
+    ap.add_argument("--round1", action="store_true", help="only the first-round mutations (the report's list)")
+    ap.add_argument("--round2", action="store_true", help="only the second-round mutations")
     ap.add_argument("--only-existing", action="store_true", help="run without tests/test_exact_*.py")
     ap.add_argument("--timeout", type=float, default=300.0, help="seconds per test run (default 300)")
     args = ap.parse_args(argv)
+    if args.round1 and args.round2:
+        print("give --round1 or --round2, not both", file=sys.stderr)
+        return 2
+    mutations = {a: ([] if args.round2 else MUTATIONS[a]) + ([] if args.round1 else ROUND_2.get(a, []))
+                 for a in MUTATIONS}
     areas = args.areas or list(MUTATIONS)
     bad = [a for a in areas if a not in MUTATIONS]
     if bad:
@@ -301,7 +350,7 @@ def main(argv=None) -> int:
         return 2
     if args.list:
         for a in areas:
-            for m in MUTATIONS[a]:
+            for m in mutations[a]:
                 print(f"{a:10s} {m.path}: {m.what}")
         return 0
 
@@ -323,7 +372,7 @@ def main(argv=None) -> int:
             files = _tests(area, args.only_existing)
             print(f"== {area}: {' '.join(files)}", flush=True)
             results[area] = []
-            for m in MUTATIONS[area]:
+            for m in mutations[area]:
                 path = ROOT / m.path
                 if path not in originals:
                     originals[path] = path.read_bytes()
