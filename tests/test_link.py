@@ -1,7 +1,6 @@
 """Tests of the link models: trace-driven delivery against a naive mahimahi loop, rate, queue,
 loss, transport, jitter, registry and trace lookup."""
 
-import os
 
 import numpy as np
 import pytest
@@ -50,8 +49,9 @@ def naive_mahimahi(trace_ms, send_ns, packet_sizes):
 
 
 def _sizes(link, payload):
+    """Bytes mahimahi charges per packet: the IP packet plus the 4-byte TUN header."""
     k, _ = link.packetise(payload)
-    return [link._packet_sizes(int(n), int(kk)).tolist() for n, kk in zip(payload, k)]
+    return [(link._packet_sizes(int(n), int(kk)) + 4).tolist() for n, kk in zip(payload, k)]
 
 
 @pytest.mark.parametrize("seed", [0, 1, 2])
@@ -154,10 +154,10 @@ def test_gilbert_elliott_loss_is_bursty_with_stationary_rate():
 
 
 def test_reliable_loss_recovers_every_message_with_larger_delay():
-    cfg = dict(rate_mbps=10, delay_ms=20, loss="bernoulli", loss_rate=0.2, rto_ms=100)
+    cfg = dict(rate_mbps=10, delay_ms=20, loss="bernoulli", loss_rate=0.2)
     send = np.arange(200) * 20_000_000
     u = make_link("netem", **cfg).transmit(send, np.full(200, 3000), seed=1)
-    r = make_link("netem", transport="reliable", **cfg).transmit(send, np.full(200, 3000), seed=1)
+    r = make_link("netem", transport="reliable", rto_ms=100, **cfg).transmit(send, np.full(200, 3000), seed=1)
     assert u.lost.sum() > 50 and not r.lost.any()
     assert r.retransmissions.sum() > 0
     assert np.median(r.delay_ns[r.retransmissions > 0]) > 100_000_000 + 20_000_000
@@ -214,7 +214,7 @@ def test_trace_lookup_and_parsing(tmp_path, monkeypatch):
         resolve_trace("tmobile-lte-up")
     bad = tmp_path / "bad.up"
     for text, msg in (("3\n2\n", "non-decreasing"), ("0\n0\n", "nonzero amount of time"),
-                      ("1\n\n2\n", "invalid empty line"), ("a\n", "one integer millisecond")):
+                      ("1\n\n2\n", "invalid empty line"), ("a\n", r"bad.up:1: expected a non-negative integer millisecond")):
         bad.write_text(text)
         with pytest.raises(TraceError, match=msg):
             load_trace(str(bad))
@@ -231,10 +231,7 @@ def test_streams_over_identical_link_copies():
     assert pc.delay_ns[0] < raw.delay_ns[0]
 
 
-@pytest.mark.skipif(not os.path.isfile(os.path.join(os.path.dirname(__file__), "..", "..", "shared", "traces",
-                                                    "mahimahi", "Verizon-LTE-short.up")),
-                    reason="shared mahimahi traces not present")
-def test_real_verizon_trace_is_fast_and_plausible():
+def test_real_verizon_trace_is_fast_and_plausible():  # the packaged trace (teleop_sim/data/traces)
     link = make_link("trace", trace="verizon-lte-up")
     t = link.server.trace
     assert 1e6 < t.mean_rate_bps < 50e6

@@ -204,6 +204,8 @@ def link_table(sessions: pd.DataFrame, units: list[dict], method: str = "increme
         if summ.get("noise") != "none" or u.get("source") in seen:
             continue
         seen.add(u.get("source"))
+        spec_source = {d.get("name"): d.get("frame_bytes_source", "nominal")
+                       for d in (u.get("session_config", {}).get("streams") or []) if isinstance(d, dict)}
         for name, st in (u.get("streams") or {}).items():
             acc = streams.setdefault((summ.get("link"), name), {"bytes": [], "kbps": [], "lat": [], "lost": 0,
                                                                 "frames": 0})
@@ -213,6 +215,7 @@ def link_table(sessions: pd.DataFrame, units: list[dict], method: str = "increme
             acc["lost"] += int(st.get("lost", 0))
             acc["frames"] += int(st.get("frames", 0))
             acc["rate_hz"] = float(st.get("rate_hz", 0.0))
+            acc.setdefault("sources", set()).add(spec_source.get(name, "nominal"))
     rows = []
     for link in sorted(s["link"].unique()):
         g = s[(s["link"] == link) & (s["method"] == method)]
@@ -224,15 +227,19 @@ def link_table(sessions: pd.DataFrame, units: list[dict], method: str = "increme
                      if g["duration_s"].sum() > 0 else math.nan,
                      "latency p50 ms": g["latency_ms_p50"].mean(), "latency p95 ms": g["latency_ms_p95"].mean(),
                      "lost %": 100.0 * (1 - g["n_updates"].sum() / max(g["n_sent"].sum(), 1)),
-                     "missing objects %": 100.0 * g["n_missing"].sum() / max(g["n_objects_gt"].sum(), 1),
-                     "F-score": float((g["fscore"] * g["n_objects_gt"]).sum() / max(g["n_objects_gt"].sum(), 1))})
+                     # sessions without ground truth (n_objects_gt 0) have no accuracy: NaN, not 0
+                     "missing objects %": 100.0 * g["n_missing"].sum() / g["n_objects_gt"].sum()
+                     if g["n_objects_gt"].sum() > 0 else float("nan"),
+                     "F-score": float((pd.to_numeric(g["fscore"]).fillna(0) * g["n_objects_gt"]).sum()
+                                      / g["n_objects_gt"].sum()) if g["n_objects_gt"].sum() > 0 else float("nan")})
         for (lk, name), acc in sorted(streams.items()):
             if lk != link:
                 continue
             lat = np.asarray(acc["lat"], dtype=np.float64) / 1e6
             rate = acc.get("rate_hz", 0.0)
             rows.append({"link": link, "stream": f"{STREAM_LABELS.get(name, name)}"
-                                                 + (f" {rate:g} Hz" if rate else ""),
+                                                 + (f" {rate:g} Hz" if rate else "")
+                                                 + f" ({'/'.join(sorted(acc.get('sources', {'nominal'})))})",
                          "bytes/msg": float(np.mean(acc["bytes"])),
                          "offered kbit/s": float(np.mean(acc["kbps"])),
                          "latency p50 ms": float(np.percentile(lat, 50)) if lat.size else math.nan,
