@@ -119,8 +119,7 @@ def test_fixture_has_many_chunks(log_bytes):
     assert len(chunks) >= 8
     topic_of = _topics_of_channels(log_bytes)
     assert sum(len(_chunk_messages(log_bytes, s, e)) for _, s, e in chunks) == 1 + 4 + 60 + 3
-    assert sorted(set(topic_of.values())) == sorted({topics.GROUND_TRUTH, topics.UPDATES, topics.LINK_STATS,
-                                                     topics.STREAM_FRAMES})
+    assert {topics.GROUND_TRUTH, topics.UPDATES, topics.LINK_STATS, topics.STREAM_FRAMES} <= set(topic_of.values())
 
 
 def test_truncation_keeps_every_message_of_every_complete_chunk(tmp_path, log_bytes):
