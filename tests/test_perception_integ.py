@@ -358,3 +358,14 @@ def test_option_types_of_optional_and_compound_fields():
         e: str = "x"
 
     assert [_option_type(f) for f in fields(C)] == [float, int, None, bool, str]
+
+
+def test_run_perception_flag_and_check():
+    from teleop_sim.cli import build_parser
+    from teleop_sim.run import RunConfig, config_from_args
+
+    args = build_parser().parse_args(["run", "--quick", "--perception", "oracle"])
+    assert config_from_args(args).perception == "oracle"
+    assert config_from_args(build_parser().parse_args(["run", "--quick"])).perception == "rendered"
+    with pytest.raises(ValueError, match="unknown perception 'lidar'; expected one of: rendered, oracle"):
+        RunConfig(perception="lidar")
