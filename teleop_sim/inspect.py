@@ -116,9 +116,18 @@ def summarise_log(path: str | Path) -> dict:
         span = (a["send_time_ns"][-1] - a["send_time_ns"][0]) / 1e9 if len(ok) > 1 else 0.0
         streams[name] = {"frames": int(len(ok)), "lost": int((~ok).sum()),
                          "frame_bytes": int(a["frame_bytes"][0]) if len(ok) else 0,
+                         "frame_bytes_mean": round(float(a["frame_bytes"].mean()), 1) if len(ok) else 0.0,
                          "offered_mbps": round(float(a["wire_bytes"].sum()) * 8 / 1e6 / span, 3) if span else None,
                          "delay_ms": {"p50": _pct_ms(lat, 50), "p95": _pct_ms(lat, 95), "max": _pct_ms(lat, 100)}}
     out["streams"] = streams
+    meta = r.config.get("perception") if isinstance(r.config.get("perception"), dict) else {}
+    nodes = r.perception_nodes()
+    frames = r.perception_frames()
+    out["perception"] = {"mode": meta.get("mode", "oracle"), "nodes": len(nodes),
+                         "false_positives": sum(1 for d in nodes if d.get("true_id") is None),
+                         "frames": int(len(frames["index"])),
+                         "frames_skipped": int(sum(x is not None for x in frames["skipped"])),
+                         "attachments": sorted(r.attachments), "warnings": list(meta.get("warnings", []))}
     return out
 
 
@@ -144,9 +153,19 @@ def format_summary(s: dict) -> str:
                          f"(the counts above cover the statistics present only)")
     for name, v in s.get("streams", {}).items():
         d = v["delay_ms"]
-        lines.append(f"stream {name}: {v['frames']} frames of {v['frame_bytes']:,} B "
+        size = (f"{v['frame_bytes']:,} B" if v.get("frame_bytes_mean", v["frame_bytes"]) == v["frame_bytes"]
+                else f"{v['frame_bytes_mean']:,.0f} B on average")
+        lines.append(f"stream {name}: {v['frames']} frames of {size} "
                      f"({v['offered_mbps']} Mbit/s offered), {v['lost']} lost; delay ms p50 {d['p50']} "
                      f"p95 {d['p95']} max {d['max']}")
+    p = s.get("perception") or {}
+    if p.get("mode") == "rendered":
+        lines.append(f"perception: rendered; {p['nodes']} nodes emitted ({p['false_positives']} from no object), "
+                     f"{p['frames']} frames ({p['frames_skipped']} skipped), attachments: "
+                     f"{', '.join(p['attachments']) or 'none'}")
+        lines.extend(f"  perception warning: {w}" for w in p["warnings"])
+    elif p:
+        lines.append("perception: oracle")
     if s.get("missing_messages"):
         lines.append("missing messages (per the summary): "
                      + ", ".join(f"{t}: {n}" for t, n in s["missing_messages"].items()))

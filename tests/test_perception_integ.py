@@ -369,3 +369,13 @@ def test_run_perception_flag_and_check():
     assert config_from_args(build_parser().parse_args(["run", "--quick"])).perception == "rendered"
     with pytest.raises(ValueError, match="unknown perception 'lidar'; expected one of: rendered, oracle"):
         RunConfig(perception="lidar")
+
+
+def test_inspect_shows_the_perception(tmp_path, fake_pipeline, capsys):
+    from teleop_sim.cli import main
+
+    record_session(_room(), tmp_path / "r.mcap", SessionConfig(perception_mode="rendered", streams=STREAMS[:1]), seed=5)
+    assert main(["inspect", str(tmp_path / "r.mcap")]) == 0
+    text = capsys.readouterr().out
+    assert "perception: rendered; 10 nodes emitted (1 from no object)" in text
+    assert "sample_frame/colour.png" in text and "/perception/nodes" in text
