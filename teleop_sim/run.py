@@ -23,7 +23,6 @@ and the wall time of each stage; the report prints them.
 
 from __future__ import annotations
 
-import concurrent.futures as cf
 import json
 import os
 import sys
@@ -230,7 +229,8 @@ def run_job(config: RunConfig, progress: bool = True) -> dict:
         for j in todo:
             _record_one(j)
     else:
-        with cf.ProcessPoolExecutor(max_workers=n_workers) as pool:
+        from teleop_sim.evaluate.workers import local_pool
+        with local_pool(n_workers) as pool:  # interrupted: no recording process outlives the job
             list(pool.map(_record_one, todo))
     stages["record"] = time.perf_counter() - t
     say(f"[run] record: {len(todo)} new sessions of {len(jobs)} ({stages['record']:.1f} s)")
@@ -327,5 +327,11 @@ def main(args) -> int:
     except (ValueError, RuntimeError) as e:
         print(f"teleop-sim run: error: {e}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt as e:  # SIGINT, or SIGTERM while local workers run (they are ended)
+        import signal
+        signum = getattr(e, "signum", signal.SIGINT)
+        print(f"teleop-sim run: interrupted by {signal.Signals(signum).name}; finished logs and units are kept, "
+              f"run the same command again to resume", file=sys.stderr)
+        return 128 + signum
     print(f"report: {record['report']} ({record['elapsed_s']:.0f} s)")
     return 1 if record["failed_units"] else 0

@@ -2,11 +2,13 @@
 
 from __future__ import annotations
 
+import signal
 import sys
 from pathlib import Path
 from typing import TYPE_CHECKING
 
 from teleop_sim.evaluate.session import EvaluationError
+from teleop_sim.evaluate.workers import DEFAULT_SCHEDULER_TIMEOUT_S
 from teleop_sim.resources import DEFAULT_CHECKPOINT_SET, checkpoint_dir
 
 if TYPE_CHECKING:  # playback and sweep load pandas, trimesh and torch: imported where used
@@ -51,6 +53,8 @@ def register(subparsers) -> None:
                    help=f"checkpoint directory (default: the packaged {DEFAULT_CHECKPOINT_SET!r} set)")
     p.add_argument("--workers", type=int, default=None, help="local worker processes (0 = in process)")
     p.add_argument("--scheduler", default=None, help="Dask scheduler address, e.g. tcp://10.0.0.5:8786")
+    p.add_argument("--scheduler-timeout", type=float, default=DEFAULT_SCHEDULER_TIMEOUT_S, metavar="SECONDS",
+                   help="give up when the scheduler has not answered after this long (default: %(default)s)")
     p.add_argument("--foxglove", action="store_true", help="also write Foxglove MCAPs (noise-free units)")
     p.add_argument("--foxglove-meshes", action="store_true", help="meshes instead of cubes in Foxglove output")
     p.add_argument("--write-predictions", action="store_true",
@@ -76,16 +80,29 @@ def config_from_args(args) -> SweepConfig:
     return SweepConfig(expand_logs(args.logs), methods, args.out, noises,
                        EvalConfig(pacing=args.pacing, n_points=args.points, seed=args.seed),
                        args.assets, args.checkpoints or str(checkpoint_dir()), args.workers, args.scheduler,
-                       args.foxglove, args.foxglove_meshes, write_predictions=args.write_predictions)
+                       args.scheduler_timeout, args.foxglove, args.foxglove_meshes,
+                       write_predictions=args.write_predictions)
 
 
 def main(args) -> int:
+    client = None
     try:
+        if args.scheduler:  # first, before torch and pandas load: an unreachable cluster is said at once
+            from teleop_sim.evaluate.workers import connect_dask
+            client = connect_dask(args.scheduler, args.scheduler_timeout)
         config = config_from_args(args)
-        return evaluate(config)
+        return evaluate(config, client=client)
     except (EvaluationError, ValueError) as e:
         print(f"teleop-sim evaluate: error: {e}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt as e:  # SIGINT, or SIGTERM while local workers run (their processes are ended)
+        signum = getattr(e, "signum", signal.SIGINT)
+        print(f"teleop-sim evaluate: interrupted by {signal.Signals(signum).name}; finished units are kept "
+              f"in {args.out}, run the same command again to resume", file=sys.stderr)
+        return 128 + signum
+    finally:
+        if client is not None:
+            client.close()
 
 
 def evaluate(config: SweepConfig, client=None) -> int:

@@ -18,9 +18,17 @@ skips them (``session.json`` present, same results version) and computes the res
 another results version is recomputed. The concatenated files and the
 summary are rebuilt from the unit directories at the end (:func:`collect_results`).
 
-Execution: ``workers=0`` runs units in this process; ``workers>=1`` (default: the CPU count) on a
-:class:`concurrent.futures.ProcessPoolExecutor`; ``scheduler="tcp://host:8786"`` (or a
-``dask.distributed.Client`` passed as ``client``) on a Dask distributed cluster.
+Execution: ``workers=0`` runs units in this process; ``workers>=1`` (default: the CPU count) on
+local worker processes (:func:`teleop_sim.evaluate.workers.local_pool`: interrupting the sweep
+with SIGINT or SIGTERM ends them, and they end with this process); ``scheduler="tcp://host:8786"``
+(or a ``dask.distributed.Client`` passed as ``client``) on a Dask distributed cluster.
+
+Paths: every path a unit opens (log, results directory, asset database, checkpoints) is made
+absolute here, on the client, so a worker whose working directory differs opens the same files;
+the worker checks at the start of each unit that it can see them
+(:func:`~teleop_sim.evaluate.workers.unit_path_problems`) and otherwise fails the unit with a
+message naming itself and the path. An unreachable scheduler raises
+:class:`~teleop_sim.evaluate.workers.SchedulerUnreachable` after ``scheduler_timeout_s``.
 """
 
 from __future__ import annotations
@@ -46,6 +54,8 @@ from teleop_sim.evaluate.perception import NODE_COLUMNS
 from teleop_sim.evaluate.playback import EvalConfig, UnitResult, evaluate_session
 from teleop_sim.evaluate.provenance import git_commit, machine_info
 from teleop_sim.evaluate.session import EvaluationError, RecoveredLogWarning, SessionData, load_session
+from teleop_sim.evaluate.workers import (DEFAULT_SCHEDULER_TIMEOUT_S, connect_dask, local_pool,
+                                         unit_path_problems)
 from teleop_sim.resources import checkpoint_dir as packaged_checkpoint_dir
 
 RESULTS_FORMAT = "teleop-inc3d-results"
@@ -117,6 +127,7 @@ class SweepConfig:
             :func:`teleop_sim.resources.checkpoint_dir`).
         workers: 0 = in this process; None = one process per CPU; n = n processes.
         scheduler: Dask scheduler address; overrides ``workers``.
+        scheduler_timeout_s: seconds to wait for the scheduler's answer before giving up.
         foxglove: also write a Foxglove MCAP per noise-free (session, method).
         foxglove_meshes: triangle-list models instead of cubes in the Foxglove export.
         method_factory: callable(name, assets=, checkpoint_dir=, category=) -> generator.
@@ -133,6 +144,7 @@ class SweepConfig:
     checkpoint_dir: str | os.PathLike = field(default_factory=lambda: str(packaged_checkpoint_dir()))
     workers: int | None = None
     scheduler: str | None = None
+    scheduler_timeout_s: float = DEFAULT_SCHEDULER_TIMEOUT_S
     foxglove: bool = False
     foxglove_meshes: bool = False
     method_factory: Callable | None = None
@@ -145,17 +157,21 @@ class SweepConfig:
             raise ValueError("a sweep needs at least one method, got none")
         if self.workers is not None and int(self.workers) < 0:
             raise ValueError(f"workers must be >= 0, got {self.workers}")
+        if isinstance(self.scheduler_timeout_s, bool) or not isinstance(self.scheduler_timeout_s, (int, float)) \
+                or not 0 < self.scheduler_timeout_s <= 3600:
+            raise ValueError(f"scheduler_timeout_s must be a number of seconds in (0, 3600], "
+                             f"got {self.scheduler_timeout_s!r}")
         self.noises = [n if isinstance(n, NoiseConfig) else NoiseConfig(*n) for n in self.noises]
 
     def units(self) -> list[UnitSpec]:
         out = []
         for src in self.sources:
-            src = src if isinstance(src, SessionData) else str(src)
+            src = src if isinstance(src, SessionData) else _absolute(src)
             for m in self.methods:
                 for nz in self.noises:
-                    out.append(UnitSpec(src, m, nz, self.eval, str(self.out_dir),
-                                        None if self.assets_dir is None else str(self.assets_dir),
-                                        str(self.checkpoint_dir), self.method_factory,
+                    out.append(UnitSpec(src, m, nz, self.eval, _absolute(self.out_dir),
+                                        None if self.assets_dir is None else _absolute(self.assets_dir),
+                                        _absolute(self.checkpoint_dir), self.method_factory,
                                         self.foxglove and nz.label == "none", self.foxglove_meshes,
                                         self.write_predictions))
         keys = [u.key for u in out]
@@ -163,6 +179,12 @@ class SweepConfig:
         if dup:
             raise ValueError(f"two units would write the same results (same log name, method, noise): {dup}")
         return out
+
+
+def _absolute(path: str | os.PathLike) -> str:
+    """``path`` made absolute against this process's working directory (on the client, so that a
+    worker started elsewhere opens the same file); ``~`` expanded, symlinks kept."""
+    return os.path.abspath(os.path.expanduser(os.fspath(path)))
 
 
 @dataclass
@@ -255,6 +277,11 @@ def run_unit(spec: UnitSpec) -> dict:
     if final.exists():  # written by another results version: recompute
         shutil.rmtree(final, ignore_errors=True)
     try:
+        problems = unit_path_problems(None if isinstance(spec.source, SessionData) else spec.source,
+                                      spec.out_dir, spec.assets_dir,
+                                      spec.checkpoint_dir if _loads_checkpoints(spec) else None)
+        if problems:
+            raise EvaluationError("; ".join(problems))
         session, warns = _session_for(spec)
         assets = resolve_assets(spec.assets_dir, session.config)
         factory = spec.method_factory or default_method_factory
@@ -288,6 +315,15 @@ def run_unit(spec: UnitSpec) -> dict:
     except EvaluationError as e:
         return {"key": spec.key, "status": "failed", "error": str(e), "warnings": []}
     return write_unit(spec, session, result, assets, warns, predictions=predictions)
+
+
+def _loads_checkpoints(spec: UnitSpec) -> bool:
+    """Whether the unit's method reads ``spec.checkpoint_dir`` (a built-in trained method through the
+    default factory; a custom factory or a plug-in decides for itself)."""
+    if spec.method_factory is not None:
+        return False
+    from inc3d.methods import METHODS
+    return spec.method in METHODS and bool(METHODS[spec.method].trainable)
 
 
 def write_unit(spec: UnitSpec, session: SessionData, result: UnitResult, assets: AssetDatabase,
@@ -370,13 +406,13 @@ def run_sweep(config: SweepConfig, client=None, progress: Callable[[dict], None]
 
     if todo:
         if client is not None or config.scheduler:
-            _run_dask(todo, client, config.scheduler, done)
+            _run_dask(todo, client, config.scheduler, done, config.scheduler_timeout_s)
         elif config.workers == 0 or len(todo) == 1:
             for u in todo:
                 done(run_unit(u))
         else:
             n = min(config.workers or os.cpu_count() or 1, len(todo))
-            with cf.ProcessPoolExecutor(max_workers=n) as pool:
+            with local_pool(n) as pool:  # interrupted: no worker outlives the sweep
                 futures = [pool.submit(run_unit, u) for u in todo]
                 for f in cf.as_completed(futures):
                     done(f.result())
@@ -393,14 +429,18 @@ def run_sweep(config: SweepConfig, client=None, progress: Callable[[dict], None]
                        [s["key"] for s in statuses if s["status"] == "skipped"], failed, warns)
 
 
-def _run_dask(todo, client, scheduler, done):
-    from dask.distributed import Client, as_completed
+def _run_dask(todo, client, scheduler, done, timeout_s: float = DEFAULT_SCHEDULER_TIMEOUT_S):
+    from dask.distributed import as_completed
     own = client is None
-    client = client or Client(scheduler)
+    client = client or connect_dask(scheduler, timeout_s)
     try:
-        futures = [client.submit(run_unit, u, pure=False) for u in todo]
-        for f in as_completed(futures):
-            done(f.result())
+        futures = {client.submit(run_unit, u, pure=False): u for u in todo}
+        for f in as_completed(list(futures)):
+            try:
+                done(f.result())
+            except Exception as e:  # noqa: BLE001 - a lost worker (KilledWorker, ...) fails its unit only
+                done({"key": futures[f].key, "status": "failed", "warnings": [],
+                      "error": f"Dask task failed: {type(e).__name__}: {' '.join(str(e).split())}"})
     finally:
         if own:
             client.close()

@@ -18,6 +18,7 @@ import concurrent.futures as cf
 import contextlib
 import ctypes
 import os
+import re
 import signal
 import socket
 import sys
@@ -152,6 +153,8 @@ def local_pool(max_workers: int) -> Iterator[cf.ProcessPoolExecutor]:
 def connect_dask(address: str, timeout_s: float = DEFAULT_SCHEDULER_TIMEOUT_S):
     """A ``dask.distributed.Client`` for ``address``, or :class:`SchedulerUnreachable` within about
     ``timeout_s`` seconds (a handshake first, so that a failed connection leaves no half-made client)."""
+    if isinstance(timeout_s, bool) or not isinstance(timeout_s, (int, float)) or not 0 < timeout_s <= 3600:
+        raise ValueError(f"the scheduler timeout must be a number of seconds in (0, 3600], got {timeout_s!r}")
     import asyncio
 
     from dask.distributed import Client
@@ -164,8 +167,9 @@ def connect_dask(address: str, timeout_s: float = DEFAULT_SCHEDULER_TIMEOUT_S):
     def one_line(e: BaseException) -> str:
         text = " ".join(str(e).split()) or type(e).__name__
         cause = e.__cause__ or e.__context__
-        if cause is not None and str(cause) and str(cause) not in text:
-            text += f" ({' '.join(str(cause).split())})"
+        why = re.sub(r"^in <[^>]*>:\s*", "", " ".join(str(cause).split())) if cause is not None else ""
+        if why and why not in text:  # e.g. "ConnectionRefusedError: [Errno 111] Connection refused"
+            text += f" ({why})"
         return text if isinstance(e, OSError) else f"{type(e).__name__}: {text}"
 
     try:
