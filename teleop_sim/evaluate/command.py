@@ -80,8 +80,8 @@ def config_from_args(args) -> SweepConfig:
     return SweepConfig(expand_logs(args.logs), methods, args.out, noises,
                        EvalConfig(pacing=args.pacing, n_points=args.points, seed=args.seed),
                        args.assets, args.checkpoints or str(checkpoint_dir()), args.workers, args.scheduler,
-                       args.scheduler_timeout, args.foxglove, args.foxglove_meshes,
-                       write_predictions=args.write_predictions)
+                       args.foxglove, args.foxglove_meshes, write_predictions=args.write_predictions,
+                       scheduler_timeout_s=args.scheduler_timeout)
 
 
 def main(args) -> int:

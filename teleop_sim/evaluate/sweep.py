@@ -127,12 +127,12 @@ class SweepConfig:
             :func:`teleop_sim.resources.checkpoint_dir`).
         workers: 0 = in this process; None = one process per CPU; n = n processes.
         scheduler: Dask scheduler address; overrides ``workers``.
-        scheduler_timeout_s: seconds to wait for the scheduler's answer before giving up.
         foxglove: also write a Foxglove MCAP per noise-free (session, method).
         foxglove_meshes: triangle-list models instead of cubes in the Foxglove export.
         method_factory: callable(name, assets=, checkpoint_dir=, category=) -> generator.
         write_predictions: also write each unit's placements as a predictions file
             (``units/<key>/predictions.parquet`` and ``OUT/predictions.parquet``; docs/predictions.md).
+        scheduler_timeout_s: seconds to wait for the scheduler's answer before giving up.
     """
 
     sources: Sequence[str | os.PathLike | SessionData]
@@ -144,11 +144,11 @@ class SweepConfig:
     checkpoint_dir: str | os.PathLike = field(default_factory=lambda: str(packaged_checkpoint_dir()))
     workers: int | None = None
     scheduler: str | None = None
-    scheduler_timeout_s: float = DEFAULT_SCHEDULER_TIMEOUT_S
     foxglove: bool = False
     foxglove_meshes: bool = False
     method_factory: Callable | None = None
     write_predictions: bool = False
+    scheduler_timeout_s: float = DEFAULT_SCHEDULER_TIMEOUT_S
 
     def __post_init__(self):
         if not self.sources:
