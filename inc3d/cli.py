@@ -12,6 +12,7 @@ import sys
 #: Modules that contribute subcommands.
 COMMAND_MODULES: list[str] = [
     "inc3d.train.command",
+    "inc3d.datasets.threedssg_command",
 ]
 
 
