@@ -41,6 +41,9 @@ def test_example_writer_uses_only_mcap_and_meets_the_project_schemas(tmp_path):
         assert s["required"] == SCHEMAS[name]["required"]
     ses = load_session(out)
     assert [a.sequence for a in ses.arrivals] == [0, 1, 2] and ses.problems == 0
+    assert cli(["inspect", "--validate", str(out)]) == 0  # the log format's own checker finds no problem
+    w.write_robot_log(str(tmp_path / "nogt.mcap"), "nogt", "diningroom", *w.demo_session(False))
+    assert cli(["inspect", "--validate", str(tmp_path / "nogt.mcap")]) == 0
     assert [a.arrival_time_ns - a.send_time_ns for a in ses.arrivals] == [31 * MS, 55 * MS, 28 * MS]
     assert sorted(o.id for o in ses.ground_truth.objects) == [4, 9, 17, 31] and ses.room_type == "diningroom"
 
@@ -71,6 +74,7 @@ def test_without_ground_truth_timing_is_reported_and_accuracy_is_absent(tmp_path
     assert s["bandwidth_kbps"] == pytest.approx(sum(msg_bytes) * 8 / 1e3 / span_s, rel=1e-12)
     u = t["updates"]
     assert list(u["link_ns"]) == [31 * MS, 55 * MS, 28 * MS] and (u["compute_ns"] > 0).all()
+    assert list(u["n_placed"]) == [2, 1, 1]  # nothing skipped for want of a ground truth
     assert (u["latency_ns"] == u["finish_ns"] - u["send_ns"]).all() and np.isfinite(s["update_rate_hz"])
     summary = json.loads((out / "summary.json").read_text())
     assert summary["accuracy_absent"]["sessions"] == ["field-run"]

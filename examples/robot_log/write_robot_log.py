@@ -7,7 +7,7 @@ reference for docs/robot_logs.md; it imports nothing from teleop_sim or inc3d.
     python examples/robot_log/write_robot_log.py out.mcap            # a small demo session
     python examples/robot_log/write_robot_log.py out.mcap --no-ground-truth
 
-Then:  teleop-sim inspect out.mcap ; teleop-sim evaluate out.mcap --methods passthrough --out res
+Then:  teleop-sim inspect --validate out.mcap ; teleop-sim evaluate out.mcap --methods passthrough --out res
 
 Units and frame: metres, ROS REP-103 (x forward, y left, z up; the floor is z = 0), a box is its
 centre, its full size along the object's own x/y/z, and its yaw in radians about +z. Times are
