@@ -108,10 +108,11 @@ def _to_unit_box(tris: np.ndarray) -> np.ndarray:
     return (tris - (lo + hi) / 2) * scale
 
 
-def _soft_grid(pts: np.ndarray, g: int) -> np.ndarray:
+def _soft_grid(pts: np.ndarray, g: int, weights: np.ndarray | None = None) -> np.ndarray:
     """(g**3,) fractions of points per cell, each point shared trilinearly among the centres of
     the cells around it (so a face lying on a cell boundary splits evenly instead of flipping
-    with rounding noise; points beyond the outermost centres go to the edge cell)."""
+    with rounding noise; points beyond the outermost centres go to the edge cell). With
+    ``weights`` ((N,) summing to 1) each point counts by its weight instead of 1 / N."""
     u = np.clip((pts + 0.5) * g - 0.5, 0.0, g - 1.0)  # position in cell-centre units
     i0 = np.minimum(np.floor(u).astype(np.int64), max(g - 2, 0))
     t = u - i0
@@ -122,8 +123,10 @@ def _soft_grid(pts: np.ndarray, g: int) -> np.ndarray:
                 idx = np.minimum(i0 + np.array([dx, dy, dz]), g - 1)
                 w = (np.where(dx, t[:, 0], 1 - t[:, 0]) * np.where(dy, t[:, 1], 1 - t[:, 1])
                      * np.where(dz, t[:, 2], 1 - t[:, 2]))
+                if weights is not None:
+                    w = w * weights
                 occ += np.bincount((idx[:, 0] * g + idx[:, 1]) * g + idx[:, 2], weights=w, minlength=g ** 3)
-    return occ / len(pts)
+    return occ if weights is not None else occ / len(pts)
 
 
 def compute_shape_feature(mesh: trimesh.Trimesh, config: ShapeFeatureConfig | None = None) -> np.ndarray:
@@ -171,4 +174,62 @@ def compute_shape_feature(mesh: trimesh.Trimesh, config: ShapeFeatureConfig | No
     occ = _soft_grid(pts, int(cfg.grid))
 
     feature = np.concatenate([np.sqrt(occ), mean, std, normal_frac, [np.log(total / 6.0)]])
+    return feature.astype(np.float32)
+
+
+def compute_point_shape_feature(points: np.ndarray, normals: np.ndarray, areas: np.ndarray,
+                                config: ShapeFeatureConfig | None = None) -> np.ndarray:
+    """The shape feature of a surface seen as points (a partial scan), same layout as
+    :func:`compute_shape_feature`.
+
+    Each point stands for a small surface patch: its unit ``normal`` and its ``area`` (m^2). The
+    points are mapped onto the unit box of *their own* bounds (a partial view gives the feature of
+    the part that was seen), the patches' areas and normals are transformed by that anisotropic
+    scaling (area ``A |det S| |S^-T n|``, normal ``S^-T n`` normalised, ``S = diag(1 / extent)``),
+    and every group of the feature is the area-weighted version of the mesh one: the soft grid
+    weights each point by its area share instead of drawing surface samples, the moments and
+    normal fractions are weighted sums, and the last value is ``log(total area / 6)``. On points
+    sampled densely and uniformly from a mesh with their face normals and equal areas it
+    approaches the mesh feature (tests/test_shape_features.py).
+
+    Args:
+        points: (N, 3) float, the object's own frame (front +x, up +z), any scale; N >= 4.
+        normals: (N, 3) float unit normals (sign ignored).
+        areas: (N,) float > 0, patch areas in the points' units squared.
+        config: grid size (``n_samples`` and ``seed`` are not used: nothing is sampled).
+
+    Returns:
+        (config.dim,) float32.
+
+    Raises:
+        ValueError: shapes disagree, fewer than 4 points, non-finite values, or no positive area.
+    """
+    cfg = config or DEFAULT_CONFIG
+    p = np.asarray(points, dtype=np.float64)
+    n = np.asarray(normals, dtype=np.float64)
+    a = np.asarray(areas, dtype=np.float64)
+    if p.ndim != 2 or p.shape[1] != 3 or p.shape[0] < 4:
+        raise ValueError(f"points must have shape (N, 3) with N >= 4, got {p.shape}")
+    if n.shape != p.shape:
+        raise ValueError(f"normals must have the points' shape {p.shape}, got {n.shape}")
+    if a.shape != (p.shape[0],):
+        raise ValueError(f"areas must have shape ({p.shape[0]},), got {a.shape}")
+    if not (np.all(np.isfinite(p)) and np.all(np.isfinite(n)) and np.all(np.isfinite(a))):
+        raise ValueError("points, normals and areas must be finite")
+    lo, hi = p.min(axis=0), p.max(axis=0)
+    ext = np.maximum(hi - lo, 1e-6)
+    u = (p - (lo + hi) / 2) / ext
+    nu = n * ext
+    nn = np.linalg.norm(nu, axis=1)
+    area_u = np.maximum(a, 0.0) * nn / float(np.prod(ext))
+    total = float(area_u.sum())
+    if not total > 1e-12:
+        raise ValueError(f"points carry no surface area ({len(p)} points)")
+    w = area_u / total
+    nu = np.abs(nu) / np.maximum(nn, 1e-300)[:, None]
+    mean = w @ u
+    std = np.sqrt(np.maximum(w @ (u * u) - mean * mean, 0.0))
+    normal_frac = np.bincount(np.argmax(nu, axis=1), weights=w, minlength=3)[:3]
+    occ = _soft_grid(u, int(cfg.grid), w)
+    feature = np.concatenate([np.sqrt(np.maximum(occ, 0.0)), mean, std, normal_frac, [np.log(total / 6.0)]])
     return feature.astype(np.float32)
