@@ -31,7 +31,9 @@ def register(subparsers) -> None:
     p = subparsers.add_parser("evaluate", help="play logs through methods; write per-update/session results",
                               description=__doc__.splitlines()[0])
     p.add_argument("logs", nargs="+", help="MCAP session logs, or directories of them")
-    p.add_argument("--methods", default=",".join(DEFAULT_METHODS), help="comma-separated method names")
+    p.add_argument("--methods", default=",".join(DEFAULT_METHODS),
+                   help="comma-separated method names: built-in, installed plug-in (entry point group "
+                        "inc3d.methods) or module:factory")
     p.add_argument("--out", required=True, help="results directory (resumable)")
     p.add_argument("--noise", action="append", default=None,
                    help="'none' or KIND:RATE (repeatable), e.g. missing_node:0.1")
@@ -48,6 +50,8 @@ def register(subparsers) -> None:
     p.add_argument("--scheduler", default=None, help="Dask scheduler address, e.g. tcp://10.0.0.5:8786")
     p.add_argument("--foxglove", action="store_true", help="also write Foxglove MCAPs (noise-free units)")
     p.add_argument("--foxglove-meshes", action="store_true", help="meshes instead of cubes in Foxglove output")
+    p.add_argument("--write-predictions", action="store_true",
+                   help="also write OUT/predictions.parquet: every placement per update (teleop-sim score reads it)")
     p.set_defaults(func=main)
 
 
@@ -58,15 +62,14 @@ def config_from_args(args) -> SweepConfig:
         if not any(n.label == "none" for n in noises):
             noises.insert(0, NoiseConfig(seed=args.noise_seed))
     methods = [m.strip() for m in args.methods.split(",") if m.strip()]
-    from inc3d.methods import METHODS
+    from inc3d.methods.plugins import check_method
 
-    unknown = [m for m in methods if m not in METHODS]
-    if unknown:  # fail before any log is read, not once per unit
-        raise ValueError(f"unknown method(s) {', '.join(map(repr, unknown))}; expected some of: {', '.join(METHODS)}")
+    for m in methods:  # fail before any log is read, not once per unit (plug-ins: import errors too)
+        check_method(m)
     return SweepConfig(expand_logs(args.logs), methods, args.out, noises,
                        EvalConfig(pacing=args.pacing, n_points=args.points, seed=args.seed),
                        args.assets, args.checkpoints, args.workers, args.scheduler, args.foxglove,
-                       args.foxglove_meshes)
+                       args.foxglove_meshes, write_predictions=args.write_predictions)
 
 
 def main(args) -> int:

@@ -14,20 +14,30 @@ Servers:
 - :class:`RateServer`: a constant rate (netem ``rate``); clock = float nanoseconds.
 - :class:`TraceServer`: a mahimahi delivery trace; clock = integer bytes of delivery capacity.
   Opportunity ``j`` (global index over the repeating trace) serves bytes
-  ``[1504 j, 1504 (j + 1))``. This is exactly mahimahi's ``LinkQueue::rationalize``: each
-  opportunity grants 1504 bytes; a packet is served byte-wise from the head of the queue; the
-  surplus of an opportunity passes to the next queued packet, and is wasted when the queue is
-  empty; a packet enqueued at time t can only use opportunities strictly after t. A burst of
-  wire bytes W enqueued on an empty queue therefore leaves at the ``ceil(W / 1504)``-th
-  opportunity after its enqueue time; on a busy queue it continues from the byte where the
-  previous burst ended.
+  ``[1504 j, 1504 (j + 1))``. This is mahimahi's ``LinkQueue::rationalize``
+  (``src/frontend/link_queue.cc``): each opportunity grants ``PACKET_SIZE`` = 1504 bytes; the
+  head packet of the queue is served byte-wise (``amount_to_send = min(bytes_left_in_this_delivery,
+  packet_in_transit_bytes_left_)``), so a packet may span several opportunities and leaves at
+  the one that serves its last byte; the surplus of an opportunity passes to the next queued
+  packet, and is wasted when the queue is empty (``if packet_queue_->empty() break``); a packet
+  enqueued at time t can only use opportunities strictly after t (``read_packet`` calls
+  ``rationalize(now)`` before it enqueues). The bytes charged per packet are
+  ``contents.size()``: the IP packet plus the 4-byte TUN header
+  (:data:`~teleop_sim.link.traces.TUN_HEADER_BYTES`, this server's
+  :attr:`~Server.packet_overhead_bytes`). A burst of k packets and W wire (IP) bytes enqueued on
+  an empty queue therefore leaves at the ``ceil((W + 4 k) / 1504)``-th opportunity after its
+  enqueue time; on a busy queue it continues from the byte where the previous burst ended.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from teleop_sim.link.traces import OPPORTUNITY_BYTES, Trace
+from teleop_sim.link.config import LinkTimeOverflowError
+from teleop_sim.link.traces import OPPORTUNITY_BYTES, TUN_HEADER_BYTES, Trace
+
+#: Departure times must stay below this many ns (2**62: room for the delay and jitter after them).
+MAX_TIME_NS = 1 << 62
 
 
 def lindley(a: np.ndarray, w: np.ndarray) -> np.ndarray:
@@ -48,6 +58,10 @@ def lindley(a: np.ndarray, w: np.ndarray) -> np.ndarray:
 
 class Server:
     """Interface of a bottleneck server (see the module docstring)."""
+
+    #: Bytes the bottleneck charges per packet on top of its wire (IP) bytes; the link adds them
+    #: to every packet before :meth:`cost` and before a byte-limited queue counts it.
+    packet_overhead_bytes: int = 0
 
     def start(self, t_ns: np.ndarray) -> np.ndarray:
         raise NotImplementedError
@@ -99,7 +113,12 @@ class RateServer(Server):
         return np.asarray(wire_bytes, dtype=np.float64) * self._ns_per_byte
 
     def depart_ns(self, clock):
-        return np.ceil(np.asarray(clock, dtype=np.float64) - 1e-6).astype(np.int64)
+        clock = np.asarray(clock, dtype=np.float64)
+        if clock.size and not float(clock.max()) < MAX_TIME_NS:
+            raise LinkTimeOverflowError(f"at {self.rate_bps / 1e6:g} Mbit/s the stream's departures reach "
+                                        f"{float(clock.max()):.3g} ns, beyond the int64 nanosecond limit "
+                                        f"{MAX_TIME_NS:.3g} ns; use a higher rate or less data")
+        return np.ceil(clock - 1e-6).astype(np.int64)
 
     def clock_to_bytes(self, clock_span):
         return float(clock_span) / self._ns_per_byte
@@ -112,6 +131,8 @@ class TraceServer(Server):
         trace: the parsed trace.
         offset_ms: session time 0 corresponds to this trace time (ms, >= 0).
     """
+
+    packet_overhead_bytes = TUN_HEADER_BYTES
 
     def __init__(self, trace: Trace, offset_ms: int = 0):
         self.trace = trace
@@ -126,6 +147,12 @@ class TraceServer(Server):
 
     def depart_ns(self, clock):
         clock = np.asarray(clock, dtype=np.int64)
+        if clock.size:
+            last = (int(clock.max()) - 1) // OPPORTUNITY_BYTES // len(self.trace.opportunities_ms) + 1
+            if last * self.trace.period_ms * 1_000_000 >= MAX_TIME_NS:
+                raise LinkTimeOverflowError(f"trace {self.trace.name!r}: the stream needs {last} periods of "
+                                            f"{self.trace.period_ms} ms, beyond the int64 nanosecond limit "
+                                            f"{MAX_TIME_NS:.3g} ns; use a faster trace or less data")
         return self.trace.opportunity_time_ns((clock - 1) // OPPORTUNITY_BYTES) - self.offset_ns
 
     def clock_to_bytes(self, clock_span):
