@@ -21,6 +21,7 @@ COMMAND_MODULES = [
     "teleop_sim.report.command",
     "teleop_sim.run",
     "teleop_sim.record",
+    "teleop_sim.inspect",
 ]
 
 
