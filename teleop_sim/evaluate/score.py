@@ -84,13 +84,15 @@ def score(config: ScoreConfig) -> dict:
     overrides = {k: v for k, v in (config.overrides or {}).items() if v is not None}
     out = Path(config.out_dir)
     (out / "units").mkdir(parents=True, exist_ok=True)
-    jobs, seen_warnings = [], []
+    jobs, seen_warnings, loaded = [], [], {}
     for key, g in rows.groupby(list(UNIT_KEYS), sort=True):
         session_id, method, noise_label, pacing = key
-        with warnings.catch_warnings(record=True) as caught:
-            warnings.simplefilter("always")
-            session = load_session(logs[session_id])
-        seen_warnings += [str(w.message) for w in caught if issubclass(w.category, RecoveredLogWarning)]
+        if session_id not in loaded:  # each log read once, however many units it has
+            with warnings.catch_warnings(record=True) as caught:
+                warnings.simplefilter("always")
+                loaded[session_id] = load_session(logs[session_id])
+            seen_warnings += [str(w.message) for w in caught if issubclass(w.category, RecoveredLogWarning)]
+        session = loaded[session_id]
         nz, ev = unit_settings(metas, session_id, method, noise_label, pacing, overrides)
         spec = UnitSpec(str(logs[session_id]), method, nz, ev, str(out), None if config.assets_dir is None
                         else str(config.assets_dir))
