@@ -166,6 +166,25 @@ def test_flipped_chunk_length_resynchronises_on_the_next_chunk(tmp_path, log, su
     assert not r.truncated
 
 
+@pytest.mark.parametrize("summary_ok", [True, False])
+def test_damaged_data_end_record_loses_nothing(tmp_path, log, summary_ok):
+    _, lay = log
+    data = bytearray(lay.data)
+    data[lay.summary_start - 13:lay.summary_start] = bytes(13)  # the data-end record
+    if not summary_ok:
+        _damage_summary(lay, data)
+    r = _read(tmp_path / "s.mcap", data)
+    assert _got(r) == lay.all_messages
+    kinds = [p.kind for p in r.problem_list]
+    if summary_ok:
+        assert kinds == ["damaged_bytes"] and r.problem_list[0].offset == lay.summary_start - 13
+    else:  # without a trusted summary the search runs on to the end of the file and finds nothing
+        start = lay.summary_start - 13
+        assert kinds == ["summary_crc", "damaged_bytes"]
+        assert f"{len(data) - start} bytes at offsets {start}..{len(data) - 1} skipped" in r.problem_list[1].detail
+    assert not r.truncated
+
+
 def test_damaged_summary_is_detected_and_the_records_are_read(tmp_path, log):
     _, lay = log
     data = bytearray(lay.data)

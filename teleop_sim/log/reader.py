@@ -88,6 +88,8 @@ class LogReader:
         truncated: True when the file ended before its footer.
         damaged: True when some bytes of the data section could not be read (truncation included).
         messages: every readable message, in file order.
+        used_chunk_index: damage was resynchronised through the summary's chunk index (else,
+            if there was damage, by a forward search).
         expected_counts: messages per topic according to the summary's statistics when the
             summary's CRC holds, else None (a truncated file has none).
         attachments: MCAP attachments by name -> ``(media_type, bytes)`` (a rendered session's

@@ -284,7 +284,7 @@ def scan_mcap(data: bytes) -> ScanResult:
         else:
             _keep(record, out)
         pos = end
-    if data_end is None and not out.truncated:
+    if data_end is None and footer is None and not out.truncated:
         out.truncated = out.damaged = True
         out.problems.append(LogProblem("truncated", f"the data section ends at offset {pos} without its data-end "
                                                     f"record (no footer)", offset=pos))
