@@ -24,8 +24,10 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
-    args = build_parser().parse_args(argv)
-    return int(args.func(args) or 0)
+    """Run ``inc3d``; bad input prints one line (``inc3d train: error: ...``) and returns 2."""
+    from inc3d.errors import run_main
+
+    return run_main("inc3d", build_parser(), argv)
 
 
 if __name__ == "__main__":

@@ -28,9 +28,26 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+#: teleop_sim's input error classes (module, class), besides inc3d's
+#: (:data:`inc3d.errors.INC3D_INPUT_ERRORS`), InputError, OSError and UnicodeDecodeError.
+INPUT_ERRORS: tuple[tuple[str, str], ...] = (
+    ("teleop_sim.link.traces", "TraceError"),
+    ("teleop_sim.link.config", "LinkTimeOverflowError"),
+    ("teleop_sim.log.errors", "LogError"),
+    ("teleop_sim.evaluate.session", "EvaluationError"),
+    ("teleop_sim.world.asset_library", "AssetLibraryError"),
+)
+
+
 def main(argv: list[str] | None = None) -> int:
-    args = build_parser().parse_args(argv)
-    return int(args.func(args) or 0)
+    """Run ``teleop-sim``; bad input prints one line (``teleop-sim record: error: ...``), returns 2.
+
+    Bad input is :class:`inc3d.errors.InputError`, OSError, UnicodeDecodeError and the classes of
+    :data:`INPUT_ERRORS`; any other exception is a bug and keeps its traceback.
+    """
+    from inc3d.errors import run_main
+
+    return run_main("teleop-sim", build_parser(), argv, INPUT_ERRORS)
 
 
 if __name__ == "__main__":

@@ -10,7 +10,9 @@ unless its asset id is in the database; the database is ``--assets DIR`` when gi
 own meshes), else ``DIR/assets`` when present (written by ``teleop-sim world``), else the
 procedural library.
 
-Each session is one file ``OUT/{scene_id}__{link tag}__s{seed}.mcap`` (:mod:`teleop_sim.log`).
+Each session is one file ``OUT/{scene name}__{link tag}__s{seed}.mcap`` (:mod:`teleop_sim.log`),
+where the scene name is the scene id when it is a plain name, else a sanitised id plus a hash
+(:func:`scene_file_name`), so two rooms never share a file.
 Session i draws everything from ``SeedSequence([seed, i])``: the same arguments give the same
 bytes. Link, perception and robot options are generated from the fields of
 :class:`~teleop_sim.link.LinkConfig`, :class:`~teleop_sim.robot.PerceptionNoise` and
@@ -101,6 +103,52 @@ def link_tag(config: LinkConfig) -> str:
     """Short file-name tag of a link (model, or the trace name)."""
     tag = config.model if config.model != "trace" else Path(config.trace).name
     return re.sub(r"[^A-Za-z0-9._-]+", "-", tag)
+
+
+_PLAIN_NAME = re.compile(r"[A-Za-z0-9._-]+")
+_HASHED_NAME = re.compile(r".*-[0-9a-f]{10}")
+
+
+def scene_file_name(scene_id: str) -> str:
+    """The file-name part of a scene id; different ids give different names.
+
+    A plain id (letters, digits, ``.``, ``_``, ``-``; not ``.`` or ``..``; at most 120
+    characters) is used as is. Any other id -- and a plain id that ends like a hashed name
+    (``-`` + 10 hex digits) -- becomes its first 100 characters with every run of other characters
+    replaced by ``-``, plus ``-`` and the first 10 hex digits of the SHA-256 of the id:
+    ``'a/b'`` -> ``'a-b-<hash>'`` while ``'a-b'`` stays ``'a-b'``.
+    """
+    import hashlib
+
+    sid = str(scene_id)
+    if _PLAIN_NAME.fullmatch(sid) and sid not in (".", "..") and len(sid) <= 120 and not _HASHED_NAME.fullmatch(sid):
+        return sid
+    digest = hashlib.sha256(sid.encode("utf-8", "surrogatepass")).hexdigest()[:10]
+    return f"{re.sub(r'[^A-Za-z0-9._-]+', '-', sid[:100]).strip('.') or 'scene'}-{digest}"
+
+
+def session_paths(scenes: list[Scene], out_dir: str | Path, config: SessionConfig, seed: int) -> list[Path]:
+    """The log file of each scene's session; refuses rooms that would share a file.
+
+    Two scenes with the same id, or whose names differ only in letter case (one file on a
+    case-insensitive file system), raise :class:`~inc3d.errors.InputError` (a ValueError)
+    naming both ids.
+    """
+    from inc3d.errors import InputError
+
+    out_dir = Path(out_dir)
+    paths, seen = [], {}
+    for scene in scenes:
+        path = out_dir / f"{scene_file_name(scene.scene_id)}__{link_tag(config.link)}__s{seed}.mcap"
+        key = path.name.casefold()
+        if key in seen:
+            other = seen[key]
+            why = "the same id" if other == scene.scene_id else "ids whose file names differ only in letter case"
+            raise InputError(f"rooms {other!r} and {scene.scene_id!r} have {why}: both would be written to "
+                             f"{path.name} in {out_dir}; give the rooms distinct ids")
+        seen[key] = scene.scene_id
+        paths.append(path)
+    return paths
 
 
 def prepare_session(scene: Scene, config: SessionConfig | None = None, seed: int = 0, assets=None,
@@ -197,12 +245,10 @@ def record_sessions(scenes: list[Scene], out_dir: str | Path, config: SessionCon
     from tqdm import tqdm
 
     config = config if config is not None else SessionConfig()
-    out_dir = Path(out_dir)
+    paths = session_paths(scenes, out_dir, config, seed)  # before anything is written
     results = []
-    for i, scene in enumerate(tqdm(scenes, desc="record", unit="session", disable=not progress)):
+    for i, (scene, path) in enumerate(zip(tqdm(scenes, desc="record", unit="session", disable=not progress), paths)):
         s = int(np.random.SeedSequence([int(seed), i]).generate_state(1, dtype=np.uint32)[0])
-        name = re.sub(r"[^A-Za-z0-9._-]+", "-", scene.scene_id)
-        path = out_dir / f"{name}__{link_tag(config.link)}__s{seed}.mcap"
         results.append(record_session(scene, path, config, s, assets, source))
     return results
 
@@ -321,21 +367,27 @@ def _load_scenes(args):
 
 
 def run_record(args) -> int:
-    try:
-        if args.seed < 0 or args.sessions < 0:
-            raise ValueError(f"--seed and --sessions must be >= 0, got seed {args.seed}, sessions {args.sessions}")
+    """``teleop-sim record``: every option, the link (its trace is read), the inputs and the
+    output directory are checked before any room is made; bad input raises InputError."""
+    from inc3d.errors import InputError, bad_input, check_input_path, check_output_dir
+
+    low = 0 if args.scenes else 1
+    for flag, value, minimum in (("--seed", args.seed, 0), ("--asset-seed", args.asset_seed, 0),
+                                 ("--sessions", args.sessions, low)):
+        if value < minimum:
+            why = " (0 = all rooms of --scenes)" if flag == "--sessions" and args.scenes else ""
+            raise InputError(f"{flag} must be >= {minimum}{why}, got {value}")
+    with bad_input():
         config = config_from_args(args)
-    except ValueError as e:
-        print(f"teleop-sim record: error: {e}", file=sys.stderr)
-        return 2
-    try:
-        scenes, assets, source = _load_scenes(args)
-    except (OSError, ValueError) as e:
-        print(f"teleop-sim record: error: {e}", file=sys.stderr)
-        return 2
+        make_link(config.link)  # reads and checks the trace now, not after the rooms are made
+    if args.scenes:
+        check_input_path(args.scenes, "--scenes directory", kind="dir")
+    if args.assets:
+        check_input_path(args.assets, "--assets directory", kind="dir")
+    check_output_dir(args.out, "--out directory", create=False)  # made when the first log is written
+    scenes, assets, source = _load_scenes(args)
     if not scenes:
-        print("teleop-sim record: error: no rooms to record", file=sys.stderr)
-        return 2
+        raise InputError(f"no rooms to record (--scenes {args.scenes}, --category {args.category}, --split {args.split})")
     results = record_sessions(scenes, args.out, config, args.seed, assets, source, progress=not args.quiet)
     sent = sum(r.updates_sent for r in results)
     got = sum(r.updates_delivered for r in results)

@@ -122,6 +122,12 @@ class RunConfig:
                              f"({self.sessions_per_category})")
         if not self.stress_rate_hz >= 0:
             raise ValueError(f"stress_rate_hz must be >= 0, got {self.stress_rate_hz}")
+        for k in ("seed", "asset_seed", "timing_workers"):
+            v = getattr(self, k)
+            if not isinstance(v, int) or isinstance(v, bool) or v < (1 if k == "timing_workers" else 0):
+                raise ValueError(f"{k} must be an integer >= {1 if k == 'timing_workers' else 0}, got {v!r}")
+        if self.workers is not None and (not isinstance(self.workers, int) or self.workers < 0):
+            raise ValueError(f"workers must be None (one per CPU) or an integer >= 0, got {self.workers!r}")
         if not self.methods:
             raise ValueError("methods must name at least one method, got none")
 
@@ -318,8 +324,12 @@ def config_from_args(args) -> RunConfig:
 
 
 def main(args) -> int:
+    from inc3d.errors import check_output_dir
+
     try:
         config = config_from_args(args)
+        for what, path in (("--work directory", config.work_dir), ("--reports directory", config.reports_root)):
+            check_output_dir(path, what, create=False)  # before any work starts
         record = run_job(config)
     except (ValueError, RuntimeError) as e:
         print(f"teleop-sim run: error: {e}", file=sys.stderr)

@@ -288,12 +288,23 @@ def _scene_center_yup(scene: Scene) -> list[float]:
 # ---------------------------------------------------------------------------------------------
 
 def _load_json(path: Path, what: str) -> Any:
+    if path.is_dir():
+        raise SGFrontError(f"SG-FRONT {what} file {path} is a directory, expected a JSON file")
     if not path.is_file():
         raise FileNotFoundError(f"SG-FRONT {what} file {path} does not exist")
+    data = path.read_bytes()
     try:
-        return json.loads(path.read_text())
+        text = data.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        line = data.count(b"\n", 0, exc.start) + 1
+        raise SGFrontError(f"{path}: not UTF-8 (byte 0x{data[exc.start]:02x} at offset {exc.start}, line {line}); "
+                           "SG-FRONT files are UTF-8 JSON") from None
+    try:
+        return json.loads(text)
     except json.JSONDecodeError as exc:
         raise SGFrontError(f"{path}: not valid JSON ({exc})") from exc
+    except RecursionError:
+        raise SGFrontError(f"{path}: not valid JSON (nested too deeply)") from None
 
 
 def _room_type_from_path(path: Path) -> str | None:
@@ -316,9 +327,11 @@ def _room_type_from_scan(scan: str) -> str:
     return "unknown"
 
 
-def _asset_id_from(obj_box: dict) -> str | None:
+def _asset_id_from(obj_box: dict, where: str = "") -> str | None:
     if obj_box.get("asset_id"):
-        return str(obj_box["asset_id"])
+        if not isinstance(obj_box["asset_id"], str):
+            raise SGFrontError(f"{where}'asset_id' must be a string, got {obj_box['asset_id']!r}")
+        return obj_box["asset_id"]
     path = obj_box.get("model_path")
     if not isinstance(path, str) or not path:
         return None
@@ -335,10 +348,8 @@ def _parse_param7(scan: str, oid: int, obj_box: Any, where: Path) -> Box:
         keys = sorted(obj_box) if isinstance(obj_box, dict) else type(obj_box).__name__
         raise SGFrontError(f"{where}: scan {scan!r} object {oid}: box has no 'param7' (got {keys})")
     p7 = obj_box["param7"]
-    try:
-        arr = np.asarray(p7, dtype=np.float64)
-    except (TypeError, ValueError):
-        arr = np.zeros(0)
+    numbers = isinstance(p7, list) and all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in p7)
+    arr = np.asarray(p7, dtype=np.float64) if numbers else np.zeros(0)  # no "1" or true for a number
     if arr.shape != (7,) or not np.all(np.isfinite(arr)):
         raise SGFrontError(f"{where}: scan {scan!r} object {oid}: 'param7' must be 7 finite numbers "
                            f"[sx, h, sz, x, y_bottom, z, angle], got {p7!r}")
@@ -383,7 +394,9 @@ def read_sgfront_report(relationships_path: str | os.PathLike, boxes_path: str |
         if not isinstance(scan_entry, dict) or "scan" not in scan_entry or "objects" not in scan_entry:
             raise SGFrontError(f"{rel_path}: scans[{n}] must have 'scan' and 'objects', "
                                f"got {sorted(scan_entry) if isinstance(scan_entry, dict) else scan_entry!r}")
-        scan = str(scan_entry["scan"])
+        scan = scan_entry["scan"]
+        if not isinstance(scan, str) or not scan:
+            raise SGFrontError(f"{rel_path}: scans[{n}]: 'scan' must be a non-empty string id, got {scan!r}")
         if scan in seen_scans:
             raise SGFrontError(f"{rel_path}: scan {scan!r} appears twice")
         seen_scans.add(scan)
@@ -420,6 +433,8 @@ def _read_scan(entry: dict, scan: str, box_entry: Any, rel_path: Path, box_path:
     for key, cls in sorted(nodes.items(), key=lambda kv: _int_key(kv[0], scan, rel_path)):
         oid = _int_key(key, scan, rel_path)
         known_ids.add(oid)
+        if not isinstance(cls, str):
+            raise SGFrontError(f"{rel_path}: scan {scan!r} object {oid}: the class must be a string, got {cls!r}")
         if cls == FLOOR_CLASS:
             dropped[oid] = "floor"
             report.floor_nodes += 1
@@ -434,12 +449,16 @@ def _read_scan(entry: dict, scan: str, box_entry: Any, rel_path: Path, box_path:
             raise SGFrontError(f"{box_path}: scan {scan!r} object {oid} ({cls}) has no box")
         obj_box = box_entry[str(key)]
         box = _parse_param7(scan, oid, obj_box, box_path)
-        asset_id = _asset_id_from(obj_box)
+        asset_id = _asset_id_from(obj_box, f"{box_path}: scan {scan!r} object {oid}: ")
         objects.append(SceneObject(oid, cls, box, None, asset_id))
     report.boxes_without_node += sum(1 for k in box_entry if k.isdigit() and int(k) not in known_ids)
 
     relations: list[Relation] = []
-    for t in entry.get("relationships", []) or []:
+    triplets = entry.get("relationships", []) or []
+    if not isinstance(triplets, list):
+        raise SGFrontError(f"{rel_path}: scan {scan!r}: 'relationships' must be a list of "
+                           f"[subject, object, predicate_id, name], got {type(triplets).__name__}")
+    for t in triplets:
         rel = _parse_triplet(t, scan, rel_path, known_ids)
         s, o, pred = rel
         why = dropped.get(s) or dropped.get(o)
@@ -471,10 +490,9 @@ def _read_scan(entry: dict, scan: str, box_entry: Any, rel_path: Path, box_path:
 
 
 def _int_key(key: Any, scan: str, where: Path) -> int:
-    try:
-        return int(key)
-    except (TypeError, ValueError):
-        raise SGFrontError(f"{where}: scan {scan!r}: object ids must be integers, got {key!r}") from None
+    if not isinstance(key, str) or not re.fullmatch(r"[0-9]+", key):  # no "1.5", "-3", " 2"
+        raise SGFrontError(f"{where}: scan {scan!r}: object ids must be non-negative integers, got {key!r}")
+    return int(key)
 
 
 def _parse_triplet(t: Any, scan: str, where: Path, known_ids: set[int]) -> tuple[int, int, int]:
@@ -482,10 +500,9 @@ def _parse_triplet(t: Any, scan: str, where: Path, known_ids: set[int]) -> tuple
     if not isinstance(t, (list, tuple)) or len(t) not in (3, 4):
         raise SGFrontError(f"{where}: scan {scan!r}: a relationship must be [subject, object, "
                            f"predicate_id, name], got {t!r}")
-    try:
-        s, o, pid = int(t[0]), int(t[1]), int(t[2])
-    except (TypeError, ValueError):
-        raise SGFrontError(f"{where}: scan {scan!r}: relationship {t!r} must start with three integers") from None
+    if not all(isinstance(v, int) and not isinstance(v, bool) for v in t[:3]):  # no 2.5, "2" or true
+        raise SGFrontError(f"{where}: scan {scan!r}: relationship {t!r} must start with three integers")
+    s, o, pid = t[0], t[1], t[2]
     if not 1 <= pid <= NUM_PREDICATES:
         raise SGFrontError(f"{where}: scan {scan!r}: relationship {t!r} has predicate id {pid}; "
                            f"expected 1..{NUM_PREDICATES}")

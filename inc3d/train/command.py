@@ -48,19 +48,28 @@ def register(subparsers) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from inc3d.errors import InputError, bad_input, check_input_path, check_output_dir
+
     base = InputNoiseConfig()
     s = args.noise_scale
-    if s < 0:
-        raise SystemExit(f"--noise-scale must be >= 0, got {s}")
+    if not s >= 0 or s == float("inf"):
+        raise InputError(f"--noise-scale must be >= 0, got {s}")
+    with bad_input():
+        cfg = _config(args, base, s)
+    check_input_path(cfg.data, "--data directory", kind="dir")
+    check_output_dir(cfg.out, "--out checkpoint directory")
+    path = train_from_config(cfg)
+    print(f"wrote {path}")
+    return 0
+
+
+def _config(args: argparse.Namespace, base: InputNoiseConfig, s: float) -> TrainConfig:
     noise = InputNoiseConfig(base.position_sigma * s, base.size_sigma * s, base.yaw_sigma_deg * s,
                              base.descriptor_sigma * s)
-    cfg = TrainConfig(
+    return TrainConfig(
         data=args.data, category=args.category, method=args.method, epochs=args.epochs, seed=args.seed,
         out=args.out, lr=args.lr, batch_size=args.batch_size, weight_decay=args.weight_decay,
         model=ModelConfig(hidden_dim=args.hidden, num_layers=args.layers, residual=not args.absolute),
         loss=LossWeights(yaw_ce=args.yaw_ce, retrieval=args.retrieval, retrieval_tau=args.retrieval_tau), noise=noise, curriculum=CurriculumConfig(ramp_fraction=args.ramp), max_train_rooms=args.max_rooms, max_val_rooms=args.max_val_rooms,
         max_minutes=args.max_minutes, num_threads=args.threads, progress=not args.no_progress,
     )
-    path = train_from_config(cfg)
-    print(f"wrote {path}")
-    return 0

@@ -22,6 +22,8 @@ def expand_logs(paths) -> list[str]:
             if not found:
                 raise EvaluationError(f"directory {p} holds no .mcap log")
             out += [str(f) for f in found]
+        elif not p.exists():
+            raise EvaluationError(f"log {p} does not exist")
         else:
             out.append(str(p))
     return out
@@ -52,6 +54,12 @@ def register(subparsers) -> None:
 
 
 def config_from_args(args) -> SweepConfig:
+    from inc3d.errors import check_output_dir
+
+    for flag, value in (("--seed", args.seed), ("--noise-seed", args.noise_seed)):
+        if value < 0:
+            raise ValueError(f"{flag} must be >= 0, got {value}")
+    check_output_dir(args.out, "--out results directory", create=False)
     noises = [parse_noise(s, args.noise_seed) for s in (args.noise or ["none"])]
     if args.noise_sweep:
         noises += [n for n in paper_noise_grid(args.noise_seed) if n.label not in {m.label for m in noises}]
@@ -86,10 +94,11 @@ def evaluate(config: SweepConfig, client=None) -> int:
     with tqdm(total=n, desc="evaluate", unit="unit", file=sys.stderr, disable=None) as bar:
         res = run_sweep(config, client=client, progress=lambda st: bar.update(1))
         bar.update(n - bar.n)
+    if res.failed and not res.computed and not res.skipped:  # one error line: the distinct reasons
+        raise EvaluationError(f"no unit could be evaluated ({len(res.failed)} failed): "
+                              + "; ".join(sorted(set(res.failed.values()))))
     print(f"{len(res.computed)} units computed, {len(res.skipped)} already done, {len(res.failed)} failed "
           f"-> {res.out_dir}")
     for key, err in res.failed.items():
         print(f"  failed {key}: {err}", file=sys.stderr)
-    if res.failed and not res.computed and not res.skipped:
-        raise EvaluationError("no unit could be evaluated: " + "; ".join(sorted(set(res.failed.values()))))
     return 1 if res.failed else 0

@@ -49,6 +49,8 @@ def build_report(results_dir: str | os.PathLike, name: str, reports_root: str | 
     """
     if not name or "/" in name or name.startswith("."):
         raise ValueError(f"report name must be a plain directory name, got {name!r}")
+    if not isinstance(n_scenes, int) or n_scenes < 0:
+        raise ValueError(f"--scenes must be >= 0, got {n_scenes!r}")
     results_dir = Path(results_dir)
     t = read_results(results_dir)
     units = load_units(results_dir)

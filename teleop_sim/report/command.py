@@ -22,6 +22,10 @@ def register(subparsers) -> None:
 
 
 def main(args) -> int:
+    from inc3d.errors import check_input_path, check_output_dir
+
+    check_input_path(args.results, "results directory", kind="dir")
+    check_output_dir(args.reports, "--reports directory", create=False)
     try:
         path = build_report(args.results, args.name, args.reports, args.scenes, args.noise_method, args.link)
     except (EvaluationError, ValueError) as e:

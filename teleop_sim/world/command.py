@@ -52,16 +52,16 @@ class WorldConfig:
     def __post_init__(self):
         if self.category not in CATEGORIES:
             raise ValueError(f"unknown room category {self.category!r}; expected one of: {', '.join(CATEGORIES)}")
-        if int(self.rooms) < 0:
-            raise ValueError(f"rooms must be >= 0, got {self.rooms}")
+        if not isinstance(self.out, str):
+            raise ValueError(f"out must be a directory path (a string), got {self.out!r}")
+        for name, low in (("rooms", 0), ("seed", 0), ("asset_seed", 0), ("draw", 0), ("assets_per_class", 1)):
+            v = getattr(self, name)
+            if not isinstance(v, int) or isinstance(v, bool) or v < low:
+                raise ValueError(f"{name} must be an integer >= {low}, got {v!r}")
         for name in ("val_fraction", "test_fraction"):
             v = getattr(self, name)
-            if not 0 <= v <= 10:
-                raise ValueError(f"{name} must be in [0, 10], got {v}")
-        if int(self.draw) < 0:
-            raise ValueError(f"draw must be >= 0, got {self.draw}")
-        if int(self.assets_per_class) < 1:
-            raise ValueError(f"assets_per_class must be >= 1, got {self.assets_per_class}")
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not 0 <= v <= 10:  # NaN fails the range
+                raise ValueError(f"{name} must be a finite number in [0, 10], got {v!r}")
 
     def split_sizes(self) -> dict[str, int]:
         """Rooms per split: train = rooms, val/test from their fractions."""
@@ -142,14 +142,23 @@ def world_stats(directory: str | os.PathLike) -> str:
 
 
 def _cmd_world(args: argparse.Namespace) -> int:
-    config = WorldConfig(out=args.out, category=args.category, rooms=args.rooms, seed=args.seed,
-                         asset_seed=args.asset_seed, assets_per_class=args.assets_per_class,
-                         val_fraction=args.val_fraction, test_fraction=args.test_fraction, draw=args.draw)
+    from inc3d.errors import bad_input, check_output_dir
+
+    with bad_input():
+        config = WorldConfig(out=args.out, category=args.category, rooms=args.rooms, seed=args.seed,
+                             asset_seed=args.asset_seed, assets_per_class=args.assets_per_class,
+                             val_fraction=args.val_fraction, test_fraction=args.test_fraction, draw=args.draw)
+    check_output_dir(config.out)
     run_world(config)
     return 0
 
 
 def _cmd_stats(args: argparse.Namespace) -> int:
+    from inc3d.errors import InputError, check_input_path
+
+    check_input_path(args.dir, "dataset directory", kind="dir")
+    if args.out and Path(args.out).is_dir():
+        raise InputError(f"--out {args.out} is a directory, expected a file to write the markdown to")
     text = world_stats(args.dir)
     if args.out:
         Path(args.out).write_text(text)
