@@ -128,7 +128,7 @@ CASES = [
     ("teleop-sim", "evaluate {fx}/empty --out {fx}/ev", "directory {fx}/empty holds no .mcap log"),
     ("teleop-sim", "evaluate {fx}/junk.mcap --out {fx}/ev --methods passthrough --workers 0", "{fx}/junk.mcap"),
     ("teleop-sim", "evaluate {fx}/junk.mcap --out {fx}/file.txt --workers 0", "{fx}/file.txt"),
-    ("teleop-sim", "evaluate {fx}/junk.mcap --out {fx}/ev --methods nope", "unknown method(s) 'nope'"),
+    ("teleop-sim", "evaluate {fx}/junk.mcap --out {fx}/ev --methods nope", "unknown method 'nope'"),
     ("teleop-sim", "evaluate {fx}/junk.mcap --out {fx}/ev --noise bogus:0.1", "bogus"),
     ("teleop-sim", "evaluate {fx}/junk.mcap --out {fx}/ev --points 0", "n_points must be >= 1, got 0"),
     ("teleop-sim", "evaluate {fx}/junk.mcap --out {fx}/ev --workers -1", "workers must be >= 0, got -1"),

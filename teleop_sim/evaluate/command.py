@@ -4,11 +4,13 @@ from __future__ import annotations
 
 import sys
 from pathlib import Path
+from typing import TYPE_CHECKING
 
-from inc3d.noise import NoiseConfig, paper_noise_grid, parse_noise
-from teleop_sim.evaluate.playback import PACINGS, EvalConfig
 from teleop_sim.evaluate.session import EvaluationError
-from teleop_sim.evaluate.sweep import SweepConfig, run_sweep
+from teleop_sim.resources import DEFAULT_CHECKPOINT_SET, checkpoint_dir
+
+if TYPE_CHECKING:  # playback and sweep load pandas, trimesh and torch: imported where used
+    from teleop_sim.evaluate.sweep import SweepConfig
 
 DEFAULT_METHODS = ("passthrough", "incremental3d", "incremental3d_nocurriculum", "baseline1", "baseline2")
 
@@ -22,8 +24,6 @@ def expand_logs(paths) -> list[str]:
             if not found:
                 raise EvaluationError(f"directory {p} holds no .mcap log")
             out += [str(f) for f in found]
-        elif not p.exists():
-            raise EvaluationError(f"log {p} does not exist")
         else:
             out.append(str(p))
     return out
@@ -33,28 +33,36 @@ def register(subparsers) -> None:
     p = subparsers.add_parser("evaluate", help="play logs through methods; write per-update/session results",
                               description=__doc__.splitlines()[0])
     p.add_argument("logs", nargs="+", help="MCAP session logs, or directories of them")
-    p.add_argument("--methods", default=",".join(DEFAULT_METHODS), help="comma-separated method names")
+    p.add_argument("--methods", default=",".join(DEFAULT_METHODS),
+                   help="comma-separated method names: built-in, installed plug-in (entry point group "
+                        "inc3d.methods) or module:factory")
     p.add_argument("--out", required=True, help="results directory (resumable)")
     p.add_argument("--noise", action="append", default=None,
                    help="'none' or KIND:RATE (repeatable), e.g. missing_node:0.1")
     p.add_argument("--noise-sweep", action="store_true",
                    help="add every noise kind at 2, 5, 10, 20, 30 %% (the paper's Table 5)")
     p.add_argument("--noise-seed", type=int, default=0, help="seed of the noise draws")
-    p.add_argument("--pacing", choices=PACINGS, default="realtime",
+    p.add_argument("--pacing", default="realtime",  # checked by EvalConfig (playback.PACINGS)
                    help="realtime: hand updates over at arrival; afap: back to back")
     p.add_argument("--points", type=int, default=1000, help="surface points per object for CD / F-score")
     p.add_argument("--seed", type=int, default=0, help="surface-sampling seed")
     p.add_argument("--assets", default=None, help="asset database dir (default: from the log config)")
-    p.add_argument("--checkpoints", default="checkpoints", help="checkpoint directory")
+    p.add_argument("--checkpoints", default=None,
+                   help=f"checkpoint directory (default: the packaged {DEFAULT_CHECKPOINT_SET!r} set)")
     p.add_argument("--workers", type=int, default=None, help="local worker processes (0 = in process)")
     p.add_argument("--scheduler", default=None, help="Dask scheduler address, e.g. tcp://10.0.0.5:8786")
     p.add_argument("--foxglove", action="store_true", help="also write Foxglove MCAPs (noise-free units)")
     p.add_argument("--foxglove-meshes", action="store_true", help="meshes instead of cubes in Foxglove output")
+    p.add_argument("--write-predictions", action="store_true",
+                   help="also write OUT/predictions.parquet: every placement per update (teleop-sim score reads it)")
     p.set_defaults(func=main)
 
 
 def config_from_args(args) -> SweepConfig:
+    from inc3d.noise import NoiseConfig, paper_noise_grid, parse_noise
+    from teleop_sim.evaluate.playback import EvalConfig
     from inc3d.errors import check_output_dir
+    from teleop_sim.evaluate.sweep import SweepConfig
 
     for flag, value in (("--seed", args.seed), ("--noise-seed", args.noise_seed)):
         if value < 0:
@@ -66,18 +74,22 @@ def config_from_args(args) -> SweepConfig:
         if not any(n.label == "none" for n in noises):
             noises.insert(0, NoiseConfig(seed=args.noise_seed))
     methods = [m.strip() for m in args.methods.split(",") if m.strip()]
-    from inc3d.methods import METHODS
+    from inc3d.methods.plugins import check_method
 
-    unknown = [m for m in methods if m not in METHODS]
-    if unknown:  # fail before any log is read, not once per unit
-        raise ValueError(f"unknown method(s) {', '.join(map(repr, unknown))}; expected some of: {', '.join(METHODS)}")
+    for m in methods:  # fail before any log is read, not once per unit (plug-ins: import errors too)
+        check_method(m)
     return SweepConfig(expand_logs(args.logs), methods, args.out, noises,
                        EvalConfig(pacing=args.pacing, n_points=args.points, seed=args.seed),
-                       args.assets, args.checkpoints, args.workers, args.scheduler, args.foxglove,
-                       args.foxglove_meshes)
+                       args.assets, args.checkpoints or str(checkpoint_dir()), args.workers, args.scheduler,
+                       args.foxglove, args.foxglove_meshes, write_predictions=args.write_predictions)
 
 
 def main(args) -> int:
+    missing = [p for p in args.logs if not Path(p).exists()]
+    if missing:  # before any method is loaded
+        print(f"teleop-sim evaluate: error: log {missing[0]} does not exist"
+              + (f" (and {len(missing) - 1} more)" if len(missing) > 1 else ""), file=sys.stderr)
+        return 2
     try:
         config = config_from_args(args)
         return evaluate(config)
@@ -89,6 +101,8 @@ def main(args) -> int:
 def evaluate(config: SweepConfig, client=None) -> int:
     """Run a sweep with a progress bar; print a one-line summary; exit code 1 when units failed."""
     from tqdm import tqdm
+
+    from teleop_sim.evaluate.sweep import run_sweep
 
     n = len(config.units())
     with tqdm(total=n, desc="evaluate", unit="unit", file=sys.stderr, disable=None) as bar:

@@ -5,8 +5,10 @@ On disk (``OUT`` is the results directory)::
     OUT/units/<session>__<method>__<noise>__<pacing>/
         updates.parquet   one row per played update
         objects.parquet   one row per ground-truth object (final scene)
+        nodes.parquet     one row per node the robot emitted (rendered sessions; perception errors)
         session.json      the session row, plus the unit's spec
-    OUT/updates.parquet, OUT/objects.parquet, OUT/sessions.parquet   all units concatenated
+    OUT/sample_frames/<session>/{colour,depth}.png   a rendered session's sample camera frame
+    OUT/updates.parquet, OUT/objects.parquet, OUT/nodes.parquet, OUT/sessions.parquet   all units concatenated
     OUT/summary.json      aggregates per (method, noise, pacing, room type), provenance, failures
     OUT/foxglove/<session>__<method>.mcap   optional Foxglove export (noise-free units)
 
@@ -40,24 +42,29 @@ import pandas as pd
 
 from inc3d.assets import AssetDatabase
 from inc3d.noise import NoiseConfig
+from teleop_sim.evaluate.perception import NODE_COLUMNS
 from teleop_sim.evaluate.playback import EvalConfig, UnitResult, evaluate_session
 from teleop_sim.evaluate.provenance import git_commit, machine_info
 from teleop_sim.evaluate.session import EvaluationError, RecoveredLogWarning, SessionData, load_session
+from teleop_sim.resources import checkpoint_dir as packaged_checkpoint_dir
 
 RESULTS_FORMAT = "teleop-inc3d-results"
-RESULTS_VERSION = 2  # 2: session rows carry wire_bytes_total and duration_s
+RESULTS_VERSION = 3  # 2: session rows carry wire_bytes_total and duration_s; 3: perception pairing, nodes.parquet
 
 
 def default_method_factory(name: str, *, assets: AssetDatabase, checkpoint_dir: str, category: str):
     """Build a generator through :func:`inc3d.methods.make_method`.
 
     A trained method uses ``{name}-{category}.pt``; when that checkpoint is absent and
-    ``{name}-all.pt`` exists, the all-categories model is used instead.
+    ``{name}-all.pt`` exists, the all-categories model is used instead. A name that is not
+    built in is a plug-in (``module:factory`` or an ``inc3d.methods`` entry point), built by
+    :func:`inc3d.methods.plugins.build_plugin`.
     """
     from inc3d.methods import METHODS, checkpoint_path, make_method
 
     if name not in METHODS:
-        raise EvaluationError(f"unknown method {name!r}; expected one of: {', '.join(METHODS)}")
+        from inc3d.methods.plugins import build_plugin
+        return build_plugin(name, assets=assets, checkpoint_dir=checkpoint_dir, category=category)
     if METHODS[name].trainable and category != "all" \
             and not checkpoint_path(checkpoint_dir, name, category).is_file() \
             and checkpoint_path(checkpoint_dir, name, "all").is_file():
@@ -75,10 +82,11 @@ class UnitSpec:
     eval: EvalConfig
     out_dir: str
     assets_dir: str | None = None
-    checkpoint_dir: str = "checkpoints"
+    checkpoint_dir: str = field(default_factory=lambda: str(packaged_checkpoint_dir()))
     method_factory: Callable | None = None
     foxglove: bool = False
     foxglove_meshes: bool = False
+    write_predictions: bool = False
 
     @property
     def session_id(self) -> str:
@@ -105,12 +113,15 @@ class SweepConfig:
         eval: playback settings.
         assets_dir: asset database directory; default: the log's ``assets_dir`` config entry, else
             the procedural library rebuilt from the log's ``asset_seed`` (default 0).
-        checkpoint_dir: where ``{method}-{category}.pt`` live.
+        checkpoint_dir: where ``{method}-{category}.pt`` live (default: the packaged set,
+            :func:`teleop_sim.resources.checkpoint_dir`).
         workers: 0 = in this process; None = one process per CPU; n = n processes.
         scheduler: Dask scheduler address; overrides ``workers``.
         foxglove: also write a Foxglove MCAP per noise-free (session, method).
         foxglove_meshes: triangle-list models instead of cubes in the Foxglove export.
         method_factory: callable(name, assets=, checkpoint_dir=, category=) -> generator.
+        write_predictions: also write each unit's placements as a predictions file
+            (``units/<key>/predictions.parquet`` and ``OUT/predictions.parquet``; docs/predictions.md).
     """
 
     sources: Sequence[str | os.PathLike | SessionData]
@@ -119,12 +130,13 @@ class SweepConfig:
     noises: Sequence[NoiseConfig] = (NoiseConfig(),)
     eval: EvalConfig = field(default_factory=EvalConfig)
     assets_dir: str | os.PathLike | None = None
-    checkpoint_dir: str | os.PathLike = "checkpoints"
+    checkpoint_dir: str | os.PathLike = field(default_factory=lambda: str(packaged_checkpoint_dir()))
     workers: int | None = None
     scheduler: str | None = None
     foxglove: bool = False
     foxglove_meshes: bool = False
     method_factory: Callable | None = None
+    write_predictions: bool = False
 
     def __post_init__(self):
         if not self.sources:
@@ -144,7 +156,8 @@ class SweepConfig:
                     out.append(UnitSpec(src, m, nz, self.eval, str(self.out_dir),
                                         None if self.assets_dir is None else str(self.assets_dir),
                                         str(self.checkpoint_dir), self.method_factory,
-                                        self.foxglove and nz.label == "none", self.foxglove_meshes))
+                                        self.foxglove and nz.label == "none", self.foxglove_meshes,
+                                        self.write_predictions))
         keys = [u.key for u in out]
         dup = sorted({k for k in keys if keys.count(k) > 1})
         if dup:
@@ -253,6 +266,9 @@ def run_unit(spec: UnitSpec) -> dict:
         except Exception as e:  # noqa: BLE001 - a missing or bad checkpoint fails this unit only
             raise EvaluationError(f"cannot build method {spec.method!r} for {session.room_type}: "
                                   f"{type(e).__name__}: {e}") from e
+        if spec.write_predictions:
+            from teleop_sim.evaluate.predictions import PredictionRecorder
+            generator = PredictionRecorder(generator)
         ev = spec.eval
         if spec.foxglove and not ev.keep_trace:
             ev = EvalConfig(**{**asdict(ev), "keep_trace": True})
@@ -263,16 +279,40 @@ def run_unit(spec: UnitSpec) -> dict:
         except Exception as e:  # noqa: BLE001 - a method failing on one log fails that unit, not the sweep
             raise EvaluationError(f"method {spec.method!r} failed on {spec.session_id}: "
                                   f"{type(e).__name__}: {e}") from e
+        predictions = None
+        if spec.write_predictions:
+            from teleop_sim.evaluate.predictions import predictions_table, unit_metadata
+            predictions = (predictions_table(generator.calls, result.updates, spec.session_id, spec.method,
+                                             spec.noise.label, spec.eval.pacing),
+                           [unit_metadata(spec.session_id, spec.method, spec.noise, spec.eval)])
     except EvaluationError as e:
         return {"key": spec.key, "status": "failed", "error": str(e), "warnings": []}
+    return write_unit(spec, session, result, assets, warns, predictions=predictions)
+
+
+def write_unit(spec: UnitSpec, session: SessionData, result: UnitResult, assets: AssetDatabase,
+               warns: list[str], extra_info: dict | None = None, predictions=None) -> dict:
+    """Write one evaluated unit atomically into ``spec.unit_dir()`` (also used by ``teleop-sim score``).
+
+    Args:
+        extra_info: more keys for ``session.json`` (``score`` names its predictions file).
+        predictions: ``(table, unit metadata)`` written as ``predictions.parquet``, or None.
+    """
+    final = spec.unit_dir()
     tmp = final.parent / f".tmp-{spec.key}-{uuid.uuid4().hex[:8]}"
     tmp.mkdir(parents=True)
+    if predictions is not None:
+        from teleop_sim.evaluate.predictions import write_predictions
+        write_predictions(predictions[0], tmp / "predictions.parquet", predictions[1])
     result.updates.to_parquet(tmp / "updates.parquet", index=False)
     result.objects.to_parquet(tmp / "objects.parquet", index=False)
+    result.nodes.to_parquet(tmp / "nodes.parquet", index=False)
+    _write_sample_frame(Path(spec.out_dir), session)
     info = {"format": RESULTS_FORMAT, "version": RESULTS_VERSION, "key": spec.key,
             "source": session.source or spec.session_id, "session_config": session.config,
             "streams": {k: {**v, "latencies_ns": list(v.get("latencies_ns", []))} for k, v in session.streams.items()},
-            "noise": asdict(spec.noise), "eval": asdict(spec.eval), "summary": _clean(result.summary)}
+            "noise": asdict(spec.noise), "eval": asdict(spec.eval), "summary": _clean(result.summary),
+            **(extra_info or {})}
     _write_json(tmp / "session.json", info)
     if spec.foxglove:
         from teleop_sim.evaluate.foxglove import export_session
@@ -285,6 +325,24 @@ def run_unit(spec: UnitSpec) -> dict:
     except OSError:  # another worker finished the same unit first
         shutil.rmtree(tmp, ignore_errors=True)
     return {"key": spec.key, "status": "computed", "error": None, "warnings": warns}
+
+
+def _write_sample_frame(out_dir: Path, session: SessionData) -> None:
+    """``OUT/sample_frames/<session>/{colour,depth,instance}.png`` from the log's attachments (once)."""
+    from teleop_sim.log import topics
+
+    att = (session.perception or {}).get("attachments") or {}
+    names = {topics.SAMPLE_COLOUR_ATTACHMENT: "colour.png", topics.SAMPLE_DEPTH_ATTACHMENT: "depth.png",
+             topics.SAMPLE_INSTANCE_ATTACHMENT: "instance.png"}
+    if not any(n in att for n in names):
+        return
+    d = out_dir / "sample_frames" / re.sub(r"[^A-Za-z0-9_.\-]", "_", session.session_id)
+    d.mkdir(parents=True, exist_ok=True)
+    for name, fn in names.items():
+        if name in att and not (d / fn).is_file():
+            tmp = d / f".{fn}.tmp-{uuid.uuid4().hex[:8]}"
+            tmp.write_bytes(att[name][1])
+            os.replace(tmp, d / fn)
 
 
 # -- the sweep -----------------------------------------------------------------------------------
@@ -376,12 +434,25 @@ def read_results(out_dir: str | os.PathLike) -> dict[str, pd.DataFrame]:
     sessions = pd.DataFrame([u["summary"] for u in units])
     updates = pd.concat([pd.read_parquet(Path(u["dir"]) / "updates.parquet") for u in units], ignore_index=True)
     objects = pd.concat([pd.read_parquet(Path(u["dir"]) / "objects.parquet") for u in units], ignore_index=True)
-    return {"sessions": sessions, "updates": updates, "objects": objects}
+    # nodes are per session (method-independent): one copy per session
+    seen, node_parts = set(), []
+    for u in units:
+        sid = u["summary"].get("session")
+        p = Path(u["dir"]) / "nodes.parquet"
+        if sid not in seen and p.is_file():
+            df = pd.read_parquet(p)
+            if len(df):
+                seen.add(sid)
+                node_parts.append(df)
+    nodes = pd.concat(node_parts, ignore_index=True) if node_parts else pd.DataFrame(
+        columns=["session", "scene_id", *NODE_COLUMNS])
+    return {"sessions": sessions, "updates": updates, "objects": objects, "nodes": nodes}
 
 
 AGG_COLUMNS = ("compute_s_mean", "compute_s_median", "compute_s_p95", "compute_hz", "update_rate_hz",
                "latency_ms_p50", "latency_ms_p95", "e_pos_cm", "e_size_cm", "e_ang_deg", "cd", "fscore",
-               "retrieval_acc", "n_missing", "bytes_per_update")
+               "retrieval_acc", "n_missing", "bytes_per_update", "n_false_nodes", "n_missed_perception",
+               "perc_misclass_rate", "perc_drift_final_m", "perc_drift_per_m")
 
 
 def collect_results(out_dir: str | os.PathLike, failed: dict | None = None,
@@ -414,6 +485,7 @@ def collect_results(out_dir: str | os.PathLike, failed: dict | None = None,
             prev = json.loads((out / "summary.json").read_text())
         except ValueError:
             prev = {}
+    _collect_predictions(out)
     summary = {"format": RESULTS_FORMAT, "version": RESULTS_VERSION,
                "units": 0 if tables is None else int(len(tables["sessions"])),
                "groups": groups, "failed": {**prev.get("failed", {}), **(failed or {})},
@@ -424,3 +496,17 @@ def collect_results(out_dir: str | os.PathLike, failed: dict | None = None,
             del summary["failed"][k]
     _write_json(out / "summary.json", summary)
     return summary
+
+
+def _collect_predictions(out: Path) -> None:
+    """``OUT/predictions.parquet``: the predictions of every finished unit that wrote some."""
+    files = sorted(Path(out, "units").glob("*/predictions.parquet"))
+    if not files:
+        return
+    from teleop_sim.evaluate.predictions import read_predictions, write_predictions
+    tables, units = [], []
+    for f in files:
+        df, meta = read_predictions(f)
+        tables.append(df)
+        units += meta
+    write_predictions(pd.concat(tables, ignore_index=True), out / "predictions.parquet", units)

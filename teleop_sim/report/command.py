@@ -5,7 +5,6 @@ from __future__ import annotations
 import sys
 
 from teleop_sim.evaluate.session import EvaluationError
-from teleop_sim.report.builder import build_report
 
 
 def register(subparsers) -> None:
@@ -23,6 +22,7 @@ def register(subparsers) -> None:
 
 def main(args) -> int:
     from inc3d.errors import check_input_path, check_output_dir
+    from teleop_sim.report.builder import build_report  # matplotlib and pandas: only when reporting
 
     check_input_path(args.results, "results directory", kind="dir")
     check_output_dir(args.reports, "--reports directory", create=False)
