@@ -85,13 +85,12 @@ def config_from_args(args) -> SweepConfig:
 
 
 def main(args) -> int:
-    missing = [p for p in args.logs if not Path(p).exists()]
-    if missing:  # before any method is loaded
-        print(f"teleop-sim evaluate: error: log {missing[0]} does not exist"
-              + (f" (and {len(missing) - 1} more)" if len(missing) > 1 else ""), file=sys.stderr)
-        return 2
     try:
         config = config_from_args(args)
+        missing = [p for p in config.sources if isinstance(p, str) and not Path(p).exists()]
+        if missing:  # before any unit runs
+            raise EvaluationError(f"log {missing[0]} does not exist"
+                                  + (f" (and {len(missing) - 1} more)" if len(missing) > 1 else ""))
         return evaluate(config)
     except (EvaluationError, ValueError) as e:
         print(f"teleop-sim evaluate: error: {e}", file=sys.stderr)
