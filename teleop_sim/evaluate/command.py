@@ -65,8 +65,13 @@ def register(subparsers) -> None:
 def config_from_args(args) -> SweepConfig:
     from inc3d.noise import NoiseConfig, paper_noise_grid, parse_noise
     from teleop_sim.evaluate.playback import EvalConfig
+    from inc3d.errors import check_output_dir
     from teleop_sim.evaluate.sweep import SweepConfig
 
+    for flag, value in (("--seed", args.seed), ("--noise-seed", args.noise_seed)):
+        if value < 0:
+            raise ValueError(f"{flag} must be >= 0, got {value}")
+    check_output_dir(args.out, "--out results directory", create=False)
     noises = [parse_noise(s, args.noise_seed) for s in (args.noise or ["none"])]
     if args.noise_sweep:
         noises += [n for n in paper_noise_grid(args.noise_seed) if n.label not in {m.label for m in noises}]
@@ -91,6 +96,10 @@ def main(args) -> int:
             from teleop_sim.evaluate.workers import connect_dask
             client = connect_dask(args.scheduler, args.scheduler_timeout)
         config = config_from_args(args)
+        missing = [p for p in config.sources if isinstance(p, str) and not Path(p).exists()]
+        if missing:  # before any unit runs
+            raise EvaluationError(f"log {missing[0]} does not exist"
+                                  + (f" (and {len(missing) - 1} more)" if len(missing) > 1 else ""))
         return evaluate(config, client=client)
     except (EvaluationError, ValueError) as e:
         print(f"teleop-sim evaluate: error: {e}", file=sys.stderr)
@@ -115,6 +124,9 @@ def evaluate(config: SweepConfig, client=None) -> int:
     with tqdm(total=n, desc="evaluate", unit="unit", file=sys.stderr, disable=None) as bar:
         res = run_sweep(config, client=client, progress=lambda st: bar.update(1))
         bar.update(n - bar.n)
+    if res.failed and not res.computed and not res.skipped:  # one error line: the distinct reasons
+        raise EvaluationError(f"no unit could be evaluated ({len(res.failed)} failed): "
+                              + "; ".join(sorted(set(res.failed.values()))))
     print(f"{len(res.computed)} units computed, {len(res.skipped)} already done, {len(res.failed)} failed "
           f"-> {res.out_dir}")
     for key, err in res.failed.items():
@@ -123,8 +135,6 @@ def evaluate(config: SweepConfig, client=None) -> int:
     if absent:
         print(f"note: {len(absent['sessions'])} sessions without ground truth, e.g. {absent['sessions'][0]}: "
               f"{absent['why']}", file=sys.stderr)
-    if res.failed and not res.computed and not res.skipped:
-        raise EvaluationError("no unit could be evaluated: " + "; ".join(sorted(set(res.failed.values()))))
     return 1 if res.failed else 0
 
 
