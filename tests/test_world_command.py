@@ -61,7 +61,7 @@ def test_tiny_run_is_byte_identical_and_round_trips(tmp_path, db):
 def test_config_errors():
     with pytest.raises(ValueError, match="unknown room category 'garage'"):
         WorldConfig(out="x", category="garage")
-    with pytest.raises(ValueError, match="rooms must be >= 0, got -2"):
+    with pytest.raises(ValueError, match="rooms must be an integer >= 0, got -2"):
         WorldConfig(out="x", rooms=-2)
     assert WorldConfig(out="x", rooms=50).split_sizes() == {"train": 50, "val": 10, "test": 10}
     assert WorldConfig(out="x", rooms=2, val_fraction=0.0).split_sizes() == {"train": 2, "val": 0, "test": 1}
