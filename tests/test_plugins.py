@@ -170,6 +170,7 @@ def test_snap_heuristic_snaps_to_support_or_floor_and_squares_yaw(snap):
 def test_example_package_installed_with_pip_and_evaluated_end_to_end(tmp_path):
     """pip installs examples/snap_heuristic into a target dir; the evaluator finds it by its entry
     point name; evaluate and report run as subprocesses, as a user would type them."""
+    pytest.importorskip("setuptools", reason="building the example offline (--no-build-isolation) needs setuptools")
     src = tmp_path / "src"
     shutil.copytree(EXAMPLES / "snap_heuristic", src, ignore=shutil.ignore_patterns("build", "*.egg-info"))
     target = tmp_path / "site"

@@ -169,3 +169,19 @@ def test_not_a_parquet_file_and_a_damaged_metadata_block(demo):
     back, units = read_predictions(tmp / "ok.parquet")
     assert units == [{"session": "demo"}] and int(back["format_version"].iloc[0]) == PREDICTIONS_VERSION
     assert back["noise"].iloc[0] == "none" and back["pacing"].iloc[0] == "realtime"  # defaults filled
+
+
+def test_an_explicit_transform_places_the_mesh_apart_from_the_box(demo):
+    """The box is scored for layout, the transform for shape (docs/predictions.md)."""
+    from inc3d.graph import Box
+    tmp, adir = demo
+    rows = [_row(0, 150, 17), _row(0, 150, 4), _row(1, 700, 9), _row(2, 1200, 31)]
+    cls, c, s, yaw = TRUE[17]
+    rows[0].update(cx=c[0] + 0.1, transform=Box(c, s, yaw).transform().reshape(16).tolist())
+    for r in rows[1:]:
+        r["transform"] = None
+    write_predictions(_external(rows), tmp / "t.parquet")
+    score(ScoreConfig([tmp / "t.parquet"], [tmp / "logs"], tmp / "res", adir, {"n_points": 200}))
+    o = pd.read_parquet(tmp / "res" / "objects.parquet").set_index("object_id")
+    assert o.loc[17, "e_pos_cm"] == pytest.approx(10.0) and o.loc[17, "fscore"] == 1.0 and o.loc[17, "cd"] == 0.0
+    assert o.loc[4, "e_pos_cm"] == 0.0
