@@ -11,6 +11,8 @@ On disk (``OUT`` is the results directory)::
     OUT/updates.parquet, OUT/objects.parquet, OUT/nodes.parquet, OUT/sessions.parquet   all units concatenated
     OUT/summary.json      aggregates per (method, noise, pacing, room type), provenance, failures
     OUT/foxglove/<session>__<method>.mcap   optional Foxglove export (noise-free units)
+    OUT/units/<key>/predictions.parquet, OUT/predictions.parquet   with ``write_predictions``
+                          (every placement per update; :mod:`teleop_sim.evaluate.predictions`)
 
 A unit is written into a temporary directory and renamed into place when complete, so an
 interrupted sweep leaves only finished units under their final names; running the same sweep again
