@@ -2,20 +2,17 @@
 installed with pip and evaluated end to end through the command line."""
 
 import math
-import os
 import shutil
 import subprocess
 import sys
-import textwrap
 
-import numpy as np
 import pandas as pd
 import pytest
 
-from byo_helpers import EXAMPLES, ROOT, robot_log_writer, tiny_assets
+from byo_helpers import EXAMPLES, robot_log_writer, tiny_assets
 from inc3d.graph import Box, IncrementalUpdate, Relation, SceneObject
 from inc3d.methods import Generator
-from inc3d.methods.plugins import PluginError, build_plugin, check_method, resolve_factory
+from inc3d.methods.plugins import PluginError, build_plugin, check_method
 from inc3d.vocab import predicate_index
 from teleop_sim.evaluate import EvalConfig, SweepConfig, read_results, run_sweep
 
@@ -167,29 +164,35 @@ def test_snap_heuristic_snaps_to_support_or_floor_and_squares_yaw(snap):
     assert sorted(gen.scene()) == [5, 8, 21, 40]
 
 
-def test_example_package_installed_with_pip_and_evaluated_end_to_end(tmp_path):
-    """pip installs examples/snap_heuristic into a target dir; the evaluator finds it by its entry
-    point name; evaluate and report run as subprocesses, as a user would type them."""
+def test_example_package_installed_with_pip_and_evaluated_end_to_end(tmp_path, monkeypatch):
+    """pip installs examples/snap_heuristic into a target dir; with that dir on the path (as a
+    site directory), `teleop-sim evaluate --methods snap_heuristic` finds it by its entry point and
+    `teleop-sim report` lists it (the command line in this process: one torch import, not three)."""
     pytest.importorskip("setuptools", reason="building the example offline (--no-build-isolation) needs setuptools")
+    from teleop_sim.cli import main as cli
     src = tmp_path / "src"
-    shutil.copytree(EXAMPLES / "snap_heuristic", src, ignore=shutil.ignore_patterns("build", "*.egg-info"))
+    shutil.copytree(EXAMPLES / "snap_heuristic", src, ignore=shutil.ignore_patterns("build", "*.egg-info",
+                                                                                    "__pycache__"))
     target = tmp_path / "site"
     subprocess.run([sys.executable, "-m", "pip", "install", "--quiet", "--no-deps", "--no-build-isolation",
                     "--no-index", "--disable-pip-version-check", "-t", str(target), str(src)],
                    check=True, capture_output=True, timeout=120)
-    assert list(target.glob("inc3d_snap_heuristic-0.1.0.dist-info/entry_points.txt"))
-    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(ROOT), str(target)])}
+    assert (target / "inc3d_snap_heuristic-0.1.0.dist-info" / "entry_points.txt").read_text().split() == \
+        ["[inc3d.methods]", "snap_heuristic", "=", "snap_heuristic:make_generator"]
+    monkeypatch.syspath_prepend(str(target))
+    monkeypatch.delitem(sys.modules, "snap_heuristic", raising=False)
+    from inc3d.methods.plugins import installed_methods
+    assert installed_methods() == {"snap_heuristic": "snap_heuristic:make_generator"}
     w = robot_log_writer()
     log = tmp_path / "logs" / "demo.mcap"
     log.parent.mkdir()
     w.write_robot_log(str(log), "demo", "diningroom", *w.demo_session(True))
     adir = tiny_assets().save(tmp_path / "assets")
     out = tmp_path / "res"
-    cli = [sys.executable, "-m", "teleop_sim.cli"]
-    r = subprocess.run(cli + ["evaluate", str(log.parent), "--methods", "snap_heuristic,passthrough", "--out",
-                              str(out), "--assets", str(adir), "--workers", "0", "--points", "50"],
-                       env=env, capture_output=True, text=True, timeout=300)
-    assert r.returncode == 0, r.stderr
+    assert cli(["evaluate", str(log.parent), "--methods", "snap_heuristic,passthrough", "--out", str(out),
+                "--assets", str(adir), "--workers", "0", "--points", "50"]) == 0
+    import snap_heuristic
+    assert str(target) in snap_heuristic.__file__  # the installed copy, not the source tree
     s = read_results(out)["sessions"].set_index("method")
     assert sorted(s.index) == ["passthrough", "snap_heuristic"]
     assert s.loc["snap_heuristic", "n_updates"] == 3 and s.loc["snap_heuristic", "n_missing"] == 0
@@ -199,7 +202,5 @@ def test_example_package_installed_with_pip_and_evaluated_end_to_end(tmp_path):
     objs = pd.read_parquet(out / "objects.parquet")
     table = objs[(objs["method"] == "snap_heuristic") & (objs["object_id"] == 17)].iloc[0]
     assert table["pred_cz"] == pytest.approx(0.37)  # 0.74 m high table on the floor
-    r = subprocess.run(cli + ["report", str(out), "--name", "byo", "--reports", str(tmp_path / "reports")],
-                       env=env, capture_output=True, text=True, timeout=300)
-    assert r.returncode == 0, r.stderr
+    assert cli(["report", str(out), "--name", "byo", "--reports", str(tmp_path / "reports")]) == 0
     assert "snap_heuristic" in (tmp_path / "reports" / "byo" / "README.md").read_text()

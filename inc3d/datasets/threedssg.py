@@ -51,7 +51,7 @@ from typing import Any, Iterable, Sequence
 import numpy as np
 
 from inc3d.graph import Box, Relation, Scene, SceneObject
-from inc3d.vocab import FINE_TO_COARSE, PREDICATE_INDEX
+from inc3d.vocab import PREDICATE_INDEX
 
 log = logging.getLogger(__name__)
 
