@@ -125,3 +125,16 @@ def test_in_order_arrivals_never_decrease_among_delivered_messages():
     np.testing.assert_array_equal(f.lost, d.lost)  # same loss draws
     # in order = the running maximum of the free arrivals, over delivered messages only
     np.testing.assert_array_equal(d.arrival_time_ns[ok], np.maximum.accumulate(f.arrival_time_ns[ok]))
+
+
+def test_fractional_delay_and_a_clean_start_of_the_gilbert_chain():
+    d = make_link("netem", rate_mbps=1.0, mtu_bytes=1000, header_bytes=0, delay_ms=2.5).transmit([0, 3 * MS], [500, 250])
+    np.testing.assert_array_equal(d.arrival_time_ns, [4 * MS + 2_500_000, 6 * MS + 2_500_000])  # 4 ms, then 2 ms queued behind
+    # the chain starts good; with p = 0 it never leaves, so nothing is lost even with loss_bad = 1
+    ge = GilbertElliottLoss(p=0.0, r=0.5, loss_bad=1.0, loss_good=0.0, rng=np.random.default_rng(1))
+    assert not ge.draw(5000).any()
+    # and with r = 0 it never comes back: everything after the first bad run is lost
+    stuck = GilbertElliottLoss(p=0.05, r=0.0, loss_bad=1.0, loss_good=0.0, rng=np.random.default_rng(2))
+    lost = stuck.draw(5000)
+    first = int(np.argmax(lost))
+    assert first > 0 and lost[first:].all() and not lost[:first].any()

@@ -200,3 +200,18 @@ def test_shape_decoder_residual_from_set_outputs_and_layout_detached():
     feats.sum().backward()
     assert all(p.grad is None or float(p.grad.abs().sum()) == 0.0 for p in net2.box_decoder.parameters())
     assert any(p.grad is not None and float(p.grad.abs().sum()) > 0 for p in net2.shape_decoder.parameters())
+
+
+def test_mean_context_is_the_mean_of_each_scenes_new_nodes():
+    torch.manual_seed(4)
+    net = SceneGraphNet(ModelConfig(hidden_dim=12, class_dim=4, num_layers=2, context="mean"), VOCAB, FEAT,
+                        NormStats.identity(FEAT)).eval()
+    parts = [GraphPart([31, 8, 2], [Relation(31, 3, 8)]), GraphPart([400], []), GraphPart([5, 6], [Relation(6, 1, 5)])]
+    objs = [_obj(31, "table", 1.0, 2.0), _obj(8, "chair", 1.5, 2.2), _obj(2, "lamp", 0.0, 0.0),
+            _obj(400, "sofa", 3.0, 0.5), _obj(5, "chair", 0.4, 0.3), _obj(6, "table", 0.9, 0.2)]
+    with torch.no_grad():
+        g = build_local_graph(parts, net.encoder.cls_predicate, use_cls=False)
+        states, eg, _ = net.encode(g, *_inputs(objs), None)
+    h = states[:, -1]
+    expected = torch.stack([h[0:3].mean(0)] * 3 + [h[3]] + [h[4:6].mean(0)] * 2)
+    torch.testing.assert_close(eg, expected, atol=1e-6, rtol=1e-6)

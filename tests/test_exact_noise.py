@@ -120,3 +120,12 @@ def test_node_label_relabels_by_id_with_two_classes():
                 assert res.relabelled[o.id] == (true, o.cls) and o.cls != true
             else:
                 assert o.cls == true
+
+
+def test_same_seed_same_draws_other_seed_other_draws():
+    us = _session()
+    a = apply_noise(us, NoiseConfig("missing_edge", 0.5, seed=11))
+    b = apply_noise(us, NoiseConfig("missing_edge", 0.5, seed=11))
+    c = apply_noise(us, NoiseConfig("missing_edge", 0.5, seed=12))
+    assert a.removed_edges == b.removed_edges and a.removed_edges != c.removed_edges
+    assert len(c.removed_edges) == len(a.removed_edges) == 19

@@ -146,3 +146,10 @@ def test_missing_node_noise_counts_exactly():
     assert len(removed) == 1 and removed[0] in (17, 4, 230)
     assert obj.loc[removed[0], "missing"] and obj.loc[removed[0], "received"]
     assert (s["n_missing"], s["n_lost_link"]) == (2, 1)  # the removed one and the lamp never sent
+
+
+def test_afap_rate_and_retrieval_accuracy():
+    s = _run("afap").summary
+    assert s["update_rate_hz"] == pytest.approx(500.0)  # 1 / mean compute (2 ms)
+    r = _run().summary
+    assert r["retrieval_acc"] == pytest.approx(0.5)  # 17 and 4 placed with the GT's (absent) asset; 2 missing

@@ -165,3 +165,30 @@ def test_greedy_and_2opt_match_naive_loops_on_many_integer_layouts():
         greedy = greedy_tour(centres, adj, entry)
         assert greedy.tolist() == _naive_greedy(pts, adj.tolist(), entry), seed
         assert two_opt_pass(greedy, centres, adj).tolist() == _naive_two_opt(greedy.tolist(), pts, adj.tolist()), seed
+
+
+def test_long_objects_are_adjacent_through_their_footprints():
+    # two 4 m long, 0.5 m wide boxes end to end: centres 4.2 m apart, footprints 0.2 m apart
+    objs = [SceneObject(70, "sofa", Box([0.0, 0.0, 0.4], [4.0, 0.5, 0.8], 0.0)),
+            SceneObject(11, "sofa", Box([4.2, 0.0, 0.4], [4.0, 0.5, 0.8], 0.0))]
+    scene = Scene("long", "livingroom", objs, [Relation(70, 2, 11)], [-3, -1, 7, 1])
+    plan = plan_sequence(scene, SequenceConfig(eps=1.0, adjacency_distance=0.5))
+    assert plan.clusters == [[11], [70]]
+    assert plan.adjacency.tolist() == [[False, True], [True, False]] and plan.bridges == []
+    ups = build_sequence(scene, plan=plan)
+    assert sum(len(u.new_relations) for u in ups) == 1  # kept: the clusters are adjacent
+    rotated = [SceneObject(70, "sofa", Box([0.0, 0.0, 0.4], [4.0, 0.5, 0.8], math.pi / 2)),
+               SceneObject(11, "sofa", Box([4.2, 0.0, 0.4], [4.0, 0.5, 0.8], math.pi / 2))]
+    far = plan_sequence(Scene("rot", "livingroom", rotated, [], [-3, -3, 7, 3]),
+                        SequenceConfig(eps=1.0, adjacency_distance=0.5))
+    assert far.bridges == [(0, 1)]  # side by side across: a 3.7 m gap, joined only by a bridge
+
+
+def test_far_components_are_bridged_closest_pair_first():
+    # singletons A(0, 0), B(10, 0), C(16, 0); adjacency 1 m: nothing adjacent. Bridges: B-C
+    # (6 m) first, then A-B (10 m), never A-C (16 m); the cutoff must double several times.
+    room = _room([(16, 0), (0, 0), (10, 0)], ids=[30, 4, 12])
+    plan = plan_sequence(room, SequenceConfig(eps=0.5, adjacency_distance=1.0, adjacency_metric="centre"))
+    assert plan.clusters == [[4], [12], [30]]  # A, B, C
+    assert plan.bridges == [(1, 2), (0, 1)]
+    assert not plan.adjacency[0, 2]

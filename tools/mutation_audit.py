@@ -18,7 +18,7 @@ Usage (from the repository root)::
     python tools/mutation_audit.py --list          # print the mutations only
     python tools/mutation_audit.py --only-existing # run the tests without tests/test_exact_*.py
     python tools/mutation_audit.py --round1        # only the first-round list (86 mutations)
-    python tools/mutation_audit.py --round2        # only the 11 added with the second round of tests
+    python tools/mutation_audit.py --round2        # only the 18 added with the later rounds of tests
 
 It prints one line per mutation and then ``killed/total`` per module. The source files are
 restored even on Ctrl-C; ``git diff`` after a run should be empty.
@@ -260,7 +260,7 @@ MUTATIONS: dict[str, list[Mutation]] = {
 }
 
 
-#: Mutations added after the exact tests were written, to check the tests added in that round;
+#: Mutations added after the first exact tests were written, to check the tests added later;
 #: the before/after numbers in the report refer to the 86 above.
 ROUND_2: dict[str, list[Mutation]] = {
     "metrics": [
@@ -270,12 +270,16 @@ ROUND_2: dict[str, list[Mutation]] = {
     "noise": [
         M(NOI, "u.new_objects = [o for o in u.new_objects if o.id not in gone]", "u.new_objects = list(u.new_objects)",
           "missing_node drops the edges but keeps the node"),
+        M(NOI, "rng = np.random.default_rng(config.seed)", "rng = np.random.default_rng(0)", "noise seed ignored"),
     ],
     "link": [
         M(LNK, "offsets = np.concatenate([[0], np.cumsum(k)[:-1]])", "offsets = np.concatenate([[0], np.cumsum(k)[1:]])",
           "vectorised lost packets summed over the wrong message"),
         M(LNK, "arrival[ok] = np.maximum.accumulate(arrival[ok])", "arrival = np.maximum.accumulate(arrival)",
           "in-order running max includes lost messages"),
+        M(LNK, "arrival = d.depart_time_ns.astype(np.int64) + int(round(c.delay_ms * 1e6))",
+          "arrival = d.depart_time_ns.astype(np.int64) + int(c.delay_ms) * 1_000_000", "delay truncated to whole ms"),
+        M(LOS, "        self.bad = False\n", "        self.bad = True\n", "Gilbert-Elliott chain starts bad"),
     ],
     "log": [
         M(RDR, "times = [m.log_time_ns for m in self.messages]", "times = [m.publish_time_ns for m in self.messages]",
@@ -286,17 +290,24 @@ ROUND_2: dict[str, list[Mutation]] = {
           "scene CD over this update only"),
         M(PLB, "\"latency_ms_p50\": _pctl(updates[\"latency_ns\"] / 1e6, 50)",
           "\"latency_ms_p50\": _pctl(updates[\"latency_ns\"] / 1e3, 50)", "latency p50 in microseconds"),
+        M(PLB, "rate = 1.0 / compute.mean() if", "rate = 1.0 / compute.sum() if", "afap rate from total compute"),
     ],
     "nn": [
         M(DEC, "code = feat.box_code(boxes.detach())", "code = feat.box_code(boxes)", "shape loss moves the layout head"),
         M(DEC, "base = f_code if self.residual else torch.zeros_like(f_code)", "base = torch.zeros_like(f_code)",
           "shape head not residual"),
+        M("inc3d/nn/model.py", "eg = (sums / cnt[:, None]).index_select(0, graph.new_part)",
+          "eg = sums.index_select(0, graph.new_part)", "mean context sums"),
     ],
     "sgfront": [
         M(SGF, "why = dropped.get(s) or dropped.get(o)", "why = dropped.get(s)", "edge whose object was skipped is kept"),
         M(SGF, "        return p.stem\n", "        return p.name\n", "asset id keeps the .ply suffix"),
     ],
-    "sequences": [],
+    "sequences": [
+        M(SEQ, "lower = np.linalg.norm(centres[iu] - centres[ju], axis=1) - radii[iu] - radii[ju]",
+          "lower = np.linalg.norm(centres[iu] - centres[ju], axis=1) - radii[iu]", "pruning bound uses one radius"),
+        M(SEQ, "comp[comp == comp[b]] = comp[a]", "comp[b] = comp[a]", "bridging merges one cluster, not its component"),
+    ],
 }
 
 
