@@ -1,4 +1,4 @@
-"""``teleop-sim record`` (record sessions into MCAP logs) and ``teleop-sim inspect`` (summarise one).
+"""``teleop-sim record``: record sessions into MCAP logs (``teleop-sim inspect`` is :mod:`teleop_sim.inspect`).
 
 ``teleop-sim record --category bedroom --sessions N --link NAME [link options] --seed S --out logs/``
 records N sessions: rooms from ``generate_split(category, "test", N, seed, assets)`` with the
@@ -10,14 +10,14 @@ unless its asset id is in the database; the database is ``--assets DIR`` when gi
 own meshes), else ``DIR/assets`` when present (written by ``teleop-sim world``), else the
 procedural library.
 
-Each session is one file ``OUT/{scene_id}__{link tag}__s{seed}.mcap`` (:mod:`teleop_sim.log`).
+Each session is one file ``OUT/{scene name}__{link tag}__s{seed}.mcap`` (:mod:`teleop_sim.log`),
+where the scene name is the scene id when it is a plain name, else a sanitised id plus a hash
+(:func:`scene_file_name`), so two rooms never share a file.
 Session i draws everything from ``SeedSequence([seed, i])``: the same arguments give the same
 bytes. Link, perception and robot options are generated from the fields of
 :class:`~teleop_sim.link.LinkConfig`, :class:`~teleop_sim.robot.PerceptionNoise` and
 :class:`~teleop_sim.robot.RobotConfig` (``--delay-ms``, ``--trace``, ``--position-sigma-m`` ...).
 
-``teleop-sim inspect LOG [--json]`` prints topics (schema, encoding, count, bytes), duration, the
-link statistics of the updates and of the comparison streams, and any problems found.
 """
 
 from __future__ import annotations
@@ -117,6 +117,52 @@ def link_tag(config: LinkConfig) -> str:
     """Short file-name tag of a link (model, or the trace name)."""
     tag = config.model if config.model != "trace" else Path(config.trace).name
     return re.sub(r"[^A-Za-z0-9._-]+", "-", tag)
+
+
+_PLAIN_NAME = re.compile(r"[A-Za-z0-9._-]+")
+_HASHED_NAME = re.compile(r".*-[0-9a-f]{10}")
+
+
+def scene_file_name(scene_id: str) -> str:
+    """The file-name part of a scene id; different ids give different names.
+
+    A plain id (letters, digits, ``.``, ``_``, ``-``; not ``.`` or ``..``; at most 120
+    characters) is used as is. Any other id -- and a plain id that ends like a hashed name
+    (``-`` + 10 hex digits) -- becomes its first 100 characters with every run of other characters
+    replaced by ``-``, plus ``-`` and the first 10 hex digits of the SHA-256 of the id:
+    ``'a/b'`` -> ``'a-b-<hash>'`` while ``'a-b'`` stays ``'a-b'``.
+    """
+    import hashlib
+
+    sid = str(scene_id)
+    if _PLAIN_NAME.fullmatch(sid) and sid not in (".", "..") and len(sid) <= 120 and not _HASHED_NAME.fullmatch(sid):
+        return sid
+    digest = hashlib.sha256(sid.encode("utf-8", "surrogatepass")).hexdigest()[:10]
+    return f"{re.sub(r'[^A-Za-z0-9._-]+', '-', sid[:100]).strip('.') or 'scene'}-{digest}"
+
+
+def session_paths(scenes: list[Scene], out_dir: str | Path, config: SessionConfig, seed: int) -> list[Path]:
+    """The log file of each scene's session; refuses rooms that would share a file.
+
+    Two scenes with the same id, or whose names differ only in letter case (one file on a
+    case-insensitive file system), raise :class:`~inc3d.errors.InputError` (a ValueError)
+    naming both ids.
+    """
+    from inc3d.errors import InputError
+
+    out_dir = Path(out_dir)
+    paths, seen = [], {}
+    for scene in scenes:
+        path = out_dir / f"{scene_file_name(scene.scene_id)}__{link_tag(config.link)}__s{seed}.mcap"
+        key = path.name.casefold()
+        if key in seen:
+            other = seen[key]
+            why = "the same id" if other == scene.scene_id else "ids whose file names differ only in letter case"
+            raise InputError(f"rooms {other!r} and {scene.scene_id!r} have {why}: both would be written to "
+                             f"{path.name} in {out_dir}; give the rooms distinct ids")
+        seen[key] = scene.scene_id
+        paths.append(path)
+    return paths
 
 
 def _perceive_session():
@@ -313,12 +359,10 @@ def record_sessions(scenes: list[Scene], out_dir: str | Path, config: SessionCon
     from tqdm import tqdm
 
     config = config if config is not None else SessionConfig()
-    out_dir = Path(out_dir)
+    paths = session_paths(scenes, out_dir, config, seed)  # before anything is written
     results = []
-    for i, scene in enumerate(tqdm(scenes, desc="record", unit="session", disable=not progress)):
+    for i, (scene, path) in enumerate(zip(tqdm(scenes, desc="record", unit="session", disable=not progress), paths)):
         s = int(np.random.SeedSequence([int(seed), i]).generate_state(1, dtype=np.uint32)[0])
-        name = re.sub(r"[^A-Za-z0-9._-]+", "-", scene.scene_id)
-        path = out_dir / f"{name}__{link_tag(config.link)}__s{seed}.mcap"
         results.append(record_session(scene, path, config, s, assets, source))
     return results
 
@@ -437,21 +481,27 @@ def _load_scenes(args):
 
 
 def run_record(args) -> int:
-    try:
-        if args.seed < 0 or args.sessions < 0:
-            raise ValueError(f"--seed and --sessions must be >= 0, got seed {args.seed}, sessions {args.sessions}")
+    """``teleop-sim record``: every option, the link (its trace is read), the inputs and the
+    output directory are checked before any room is made; bad input raises InputError."""
+    from inc3d.errors import InputError, bad_input, check_input_path, check_output_dir
+
+    low = 0 if args.scenes else 1
+    for flag, value, minimum in (("--seed", args.seed, 0), ("--asset-seed", args.asset_seed, 0),
+                                 ("--sessions", args.sessions, low)):
+        if value < minimum:
+            why = " (0 = all rooms of --scenes)" if flag == "--sessions" and args.scenes else ""
+            raise InputError(f"{flag} must be >= {minimum}{why}, got {value}")
+    with bad_input():
         config = config_from_args(args)
-    except ValueError as e:
-        print(f"teleop-sim record: error: {e}", file=sys.stderr)
-        return 2
-    try:
-        scenes, assets, source = _load_scenes(args)
-    except (OSError, ValueError) as e:
-        print(f"teleop-sim record: error: {e}", file=sys.stderr)
-        return 2
+        make_link(config.link)  # reads and checks the trace now, not after the rooms are made
+    if args.scenes:
+        check_input_path(args.scenes, "--scenes directory", kind="dir")
+    if args.assets:
+        check_input_path(args.assets, "--assets directory", kind="dir")
+    check_output_dir(args.out, "--out directory", create=False)  # made when the first log is written
+    scenes, assets, source = _load_scenes(args)
     if not scenes:
-        print("teleop-sim record: error: no rooms to record", file=sys.stderr)
-        return 2
+        raise InputError(f"no rooms to record (--scenes {args.scenes}, --category {args.category}, --split {args.split})")
     results = record_sessions(scenes, args.out, config, args.seed, assets, source, progress=not args.quiet)
     sent = sum(r.updates_sent for r in results)
     got = sum(r.updates_delivered for r in results)
@@ -484,98 +534,3 @@ def register(subparsers) -> None:
     _add_dataclass_options(rec)
     rec.set_defaults(func=run_record)
 
-    ins = subparsers.add_parser("inspect", help="summarise a session log",
-                                description="Print topics, counts, duration, bytes and link statistics of a log.")
-    ins.add_argument("log", help="a .mcap session log")
-    ins.add_argument("--json", action="store_true", help="print the summary as JSON")
-    ins.set_defaults(func=run_inspect)
-
-
-# ---------------------------------------------------------------------------------------------
-# inspect
-# ---------------------------------------------------------------------------------------------
-
-def _pct_ms(values_ns, q) -> float | None:
-    v = np.asarray(values_ns, dtype=np.float64)
-    return None if v.size == 0 else round(float(np.percentile(v, q)) / 1e6, 3)
-
-
-def summarise_log(path: str | Path) -> dict:
-    """The ``inspect`` summary of a log as a dict (see :func:`run_inspect`)."""
-    from teleop_sim.log.reader import LogReader
-
-    with warnings.catch_warnings(record=True) as caught:
-        warnings.simplefilter("always")
-        r = LogReader(path)
-    t0, t1 = r.time_range_ns()
-    counts, nbytes = r.topic_counts(), r.topic_bytes()
-    out = {
-        "path": str(path), "file_bytes": Path(path).stat().st_size,
-        "format_version": r.config.get("format_version"), "scene_id": r.config.get("scene_id"),
-        "seed": r.config.get("seed"), "link": r.config.get("link"),
-        "duration_s": round((t1 - t0) / 1e9, 6),
-        "topics": {t: {"schema": r.schemas.get(t, ("?", "?"))[0], "encoding": r.encodings.get(t, "?"),
-                       "messages": counts.get(t, 0), "bytes": nbytes.get(t, 0)} for t in sorted(counts)},
-        "problems": r.problems, "truncated": r.truncated, "notes": list(r.recovered),
-        "warnings": [str(w.message) for w in caught],
-    }
-    stats = r.link_stats()
-    if stats:
-        delays = [s["delay_ns"] for s in stats if not s.get("lost") and s.get("delay_ns") is not None]
-        out["updates"] = {
-            "sent": len(stats), "delivered": len(delays), "lost": sum(1 for s in stats if s.get("lost")),
-            "payload_bytes": sum(s.get("payload_bytes", 0) for s in stats),
-            "wire_bytes": sum(s.get("wire_bytes", 0) for s in stats),
-            "packets": sum(s.get("packets", 0) for s in stats),
-            "retransmissions": sum(s.get("retransmissions", 0) for s in stats),
-            "delay_ms": {"p50": _pct_ms(delays, 50), "p95": _pct_ms(delays, 95), "max": _pct_ms(delays, 100)},
-        }
-    streams = {}
-    for name, a in r.stream_frames().items():
-        ok = ~a["lost"]
-        lat = (a["arrival_time_ns"] - a["send_time_ns"])[ok]
-        span = (a["send_time_ns"][-1] - a["send_time_ns"][0]) / 1e9 if len(ok) > 1 else 0.0
-        streams[name] = {"frames": int(len(ok)), "lost": int((~ok).sum()), "frame_bytes": int(a["frame_bytes"][0]),
-                         "offered_mbps": round(float(a["wire_bytes"].sum()) * 8 / 1e6 / span, 3) if span else None,
-                         "delay_ms": {"p50": _pct_ms(lat, 50), "p95": _pct_ms(lat, 95), "max": _pct_ms(lat, 100)}}
-    out["streams"] = streams
-    return out
-
-
-def format_summary(s: dict) -> str:
-    """Human-readable text of :func:`summarise_log`'s dict."""
-    lines = [f"{s['path']}: {s['file_bytes']:,} bytes, log format v{s['format_version']}, scene {s['scene_id']}, "
-             f"seed {s['seed']}", f"duration: {s['duration_s']:.3f} s"]
-    link = s.get("link") or {}
-    if link:
-        keys = ("model", "trace", "rate_mbps", "delay_ms", "jitter_ms", "loss", "queue", "transport")
-        lines.append("link: " + ", ".join(f"{k}={link[k]}" for k in keys if k in link and link[k] not in ("", None)))
-    lines.append(f"{'topic':<22}{'schema':<26}{'encoding':<10}{'messages':>9}{'bytes':>12}")
-    for t, v in s["topics"].items():
-        lines.append(f"{t:<22}{v['schema']:<26}{v['encoding']:<10}{v['messages']:>9}{v['bytes']:>12,}")
-    u = s.get("updates")
-    if u:
-        d = u["delay_ms"]
-        lines.append(f"updates: {u['sent']} sent, {u['delivered']} delivered, {u['lost']} lost; "
-                     f"{u['payload_bytes']:,} payload bytes, {u['wire_bytes']:,} on the wire in {u['packets']} packets, "
-                     f"{u['retransmissions']} retransmitted; delay ms p50 {d['p50']} p95 {d['p95']} max {d['max']}")
-    for name, v in s.get("streams", {}).items():
-        d = v["delay_ms"]
-        lines.append(f"stream {name}: {v['frames']} frames of {v['frame_bytes']:,} B "
-                     f"({v['offered_mbps']} Mbit/s offered), {v['lost']} lost; delay ms p50 {d['p50']} "
-                     f"p95 {d['p95']} max {d['max']}")
-    lines.append(f"problems: {s['problems']}" + (" (truncated)" if s["truncated"] else ""))
-    lines.extend(f"  {n}" for n in s["notes"])
-    return "\n".join(lines)
-
-
-def run_inspect(args) -> int:
-    from teleop_sim.log.errors import LogError
-
-    try:
-        s = summarise_log(args.log)
-    except LogError as e:
-        print(f"teleop-sim inspect: error: {e}", file=sys.stderr)
-        return 2
-    print(json.dumps(s, indent=1) if args.json else format_summary(s))
-    return 0

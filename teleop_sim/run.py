@@ -23,7 +23,6 @@ and the wall time of each stage; the report prints them.
 
 from __future__ import annotations
 
-import concurrent.futures as cf
 import json
 import os
 import sys
@@ -124,6 +123,12 @@ class RunConfig:
                              f"({self.sessions_per_category})")
         if not self.stress_rate_hz >= 0:
             raise ValueError(f"stress_rate_hz must be >= 0, got {self.stress_rate_hz}")
+        for k in ("seed", "asset_seed", "timing_workers"):
+            v = getattr(self, k)
+            if not isinstance(v, int) or isinstance(v, bool) or v < (1 if k == "timing_workers" else 0):
+                raise ValueError(f"{k} must be an integer >= {1 if k == 'timing_workers' else 0}, got {v!r}")
+        if self.workers is not None and (not isinstance(self.workers, int) or self.workers < 0):
+            raise ValueError(f"workers must be None (one per CPU) or an integer >= 0, got {self.workers!r}")
         if not self.methods:
             raise ValueError("methods must name at least one method, got none")
 
@@ -230,7 +235,8 @@ def run_job(config: RunConfig, progress: bool = True) -> dict:
         for j in todo:
             _record_one(j)
     else:
-        with cf.ProcessPoolExecutor(max_workers=n_workers) as pool:
+        from teleop_sim.evaluate.workers import local_pool
+        with local_pool(n_workers) as pool:  # interrupted: no recording process outlives the job
             list(pool.map(_record_one, todo))
     stages["record"] = time.perf_counter() - t
     say(f"[run] record: {len(todo)} new sessions of {len(jobs)} ({stages['record']:.1f} s)")
@@ -321,11 +327,21 @@ def config_from_args(args) -> RunConfig:
 
 
 def main(args) -> int:
+    from inc3d.errors import check_output_dir
+
     try:
         config = config_from_args(args)
+        for what, path in (("--work directory", config.work_dir), ("--reports directory", config.reports_root)):
+            check_output_dir(path, what, create=False)  # before any work starts
         record = run_job(config)
     except (ValueError, RuntimeError) as e:
         print(f"teleop-sim run: error: {e}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt as e:  # SIGINT, or SIGTERM while local workers run (they are ended)
+        import signal
+        signum = getattr(e, "signum", signal.SIGINT)
+        print(f"teleop-sim run: interrupted by {signal.Signals(signum).name}; finished logs and units are kept, "
+              f"run the same command again to resume", file=sys.stderr)
+        return 128 + signum
     print(f"report: {record['report']} ({record['elapsed_s']:.0f} s)")
     return 1 if record["failed_units"] else 0
