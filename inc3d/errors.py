@@ -120,6 +120,7 @@ INC3D_INPUT_ERRORS: tuple[tuple[str, str], ...] = (
     ("inc3d.vocab", "VocabularyError"),
     ("inc3d.assets", "AssetDatabaseError"),
     ("inc3d.train.checkpoint", "CheckpointError"),
+    ("inc3d.datasets.threedssg", "ThreeDSSGError"),
 )
 
 
