@@ -435,7 +435,9 @@ def config_from_args(args) -> SessionConfig:
     for name in given:
         if name in unused:
             have, need = unused[name]
-            raise ValueError(f"--{name.replace('_', '-')} does not apply to this link: it needs "
+            flag = name.replace("_", "-")
+            flag = f"--{flag}/--no-{flag}" if isinstance(defaults[name], bool) else f"--{flag}"
+            raise ValueError(f"{flag} does not apply to this link: it needs "
                              f"{_cli_condition(need)} (got {_cli_condition(have)})")
     noise_given = _given(PerceptionNoise, args)
     if args.no_noise and noise_given:
