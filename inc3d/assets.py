@@ -11,14 +11,28 @@ On disk a database is a directory::
     index.json          {"format": "inc3d-assets", "version": 1, "feature_dim": D, "assets": [...]}
     meshes/<id>.ply     one binary PLY per asset, unit-box frame
 
+``index.json`` keeps extents and features exactly (float64 / float32 values written in full), so a
+saved and reloaded database has the same records and the same :meth:`AssetDatabase.content_hash`;
+PLY stores vertices as float32. An optional ``"library"`` entry names where the assets came from
+(``{"seed": S, "per_class": N}`` for the procedural library; absent for the user's own meshes).
+
+**Content hash** (:meth:`AssetDatabase.content_hash`, version :data:`CONTENT_HASH_VERSION`): the
+SHA-256 (hex) of, for every asset in ascending ``asset_id`` order: the id and fine class (UTF-8,
+length-prefixed), ``style_id`` and ``material_id`` (int64), ``extents`` (3 x float64), ``feature``
+(D x float32), and the unit-box mesh at its stored precision: vertex and face counts (int64),
+vertices as little-endian float32 (x, y, z per vertex) and faces as little-endian int32. Everything
+that changes retrieval or a placed mesh changes the hash; a database and its saved copy hash alike.
+
 The same code indexes real meshes (3D-FUTURE models): build records with
 :func:`inc3d.shape_features.compute_shape_feature` on each mesh and save.
 """
 
 from __future__ import annotations
 
+import hashlib
 import json
 import os
+import struct
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Iterable
@@ -31,6 +45,8 @@ from inc3d.vocab import FINE_TO_COARSE
 
 FORMAT_NAME = "inc3d-assets"
 FORMAT_VERSION = 1
+#: Version of the content-hash definition (bump when what is hashed changes).
+CONTENT_HASH_VERSION = 1
 
 
 class AssetDatabaseError(ValueError):
@@ -69,8 +85,8 @@ class AssetRecord:
             "cls": self.cls,
             "style_id": self.style_id,
             "material_id": self.material_id,
-            "extents": [round(float(v), 6) for v in self.extents],
-            "feature": [round(float(v), 6) for v in self.feature],
+            "extents": [float(v) for v in self.extents],  # exact: repr of a float round-trips
+            "feature": [float(v) for v in self.feature],  # exact float32 values
             "mesh": f"meshes/{self.asset_id}.ply",
         }
 
@@ -102,10 +118,12 @@ class AssetDatabase:
         records: the assets; ids must be unique and features of one length.
         meshes: asset_id -> unit-box mesh; may be partial when loading lazily from ``root``.
         root: directory the database was loaded from (meshes are read on demand).
+        library: where the assets came from, e.g. ``{"seed": 0, "per_class": 10}`` for the procedural
+            library (``teleop_sim.world.asset_library``); None for the user's own meshes.
     """
 
     def __init__(self, records: Iterable[AssetRecord], meshes: dict[str, trimesh.Trimesh] | None = None,
-                 root: str | os.PathLike | None = None):
+                 root: str | os.PathLike | None = None, library: dict | None = None):
         self.records: list[AssetRecord] = list(records)
         ids = [r.asset_id for r in self.records]
         if len(set(ids)) != len(ids):
@@ -121,6 +139,8 @@ class AssetDatabase:
         self._class_features = {c: np.stack([r.feature for r in rs]) for c, rs in self._by_class.items()}
         self._meshes: dict[str, trimesh.Trimesh] = dict(meshes or {})
         self.root = Path(root) if root is not None else None
+        self.library: dict | None = dict(library) if library is not None else None
+        self._content_hash: str | None = None
 
     # -- lookup ---------------------------------------------------------------------------------
     def __len__(self) -> int:
@@ -210,6 +230,39 @@ class AssetDatabase:
         m.apply_transform(box.transform())
         return m
 
+    # -- identity -------------------------------------------------------------------------------
+    def content_hash(self) -> str:
+        """SHA-256 hex digest of the database's content (see the module docstring); computed once.
+
+        Reads every mesh (from ``root`` when loaded lazily). The database must not be modified
+        afterwards (the value is cached).
+        """
+        if self._content_hash is None:
+            h = hashlib.sha256(f"inc3d-assets-content-v{CONTENT_HASH_VERSION}\n".encode())
+            for r in sorted(self.records, key=lambda r: r.asset_id):
+                for text in (r.asset_id, r.cls):
+                    b = text.encode("utf-8")
+                    h.update(struct.pack("<q", len(b)) + b)
+                h.update(struct.pack("<qq", r.style_id, r.material_id))
+                h.update(np.ascontiguousarray(r.extents, dtype="<f8").tobytes())
+                h.update(struct.pack("<q", r.feature.shape[0]))
+                h.update(np.ascontiguousarray(r.feature, dtype="<f4").tobytes())
+                m = self.mesh(r.asset_id)
+                v = np.ascontiguousarray(m.vertices, dtype="<f4")
+                f = np.ascontiguousarray(m.faces, dtype="<i4")
+                h.update(struct.pack("<qq", v.shape[0], f.shape[0]))
+                h.update(v.tobytes())
+                h.update(f.tobytes())
+            self._content_hash = h.hexdigest()
+        return self._content_hash
+
+    def identity(self) -> dict:
+        """What a session log records about its assets: ``{"content_hash", "count", "seed", "per_class"}``
+        (``seed`` / ``per_class`` None unless this is the procedural library)."""
+        lib = self.library or {}
+        return {"content_hash": self.content_hash(), "count": len(self), "seed": lib.get("seed"),
+                "per_class": lib.get("per_class")}
+
     # -- persistence ----------------------------------------------------------------------------
     def save(self, root: str | os.PathLike) -> Path:
         """Write ``index.json`` and ``meshes/*.ply`` under ``root``; deterministic bytes."""
@@ -224,6 +277,8 @@ class AssetDatabase:
             "feature_dim": self.feature_dim,
             "assets": [r.to_dict() for r in self.records],
         }
+        if self.library is not None:
+            index["library"] = self.library
         tmp = root / "index.json.tmp"
         tmp.write_text(json.dumps(index, indent=1, sort_keys=True))
         os.replace(tmp, root / "index.json")
@@ -244,4 +299,4 @@ class AssetDatabase:
             raise AssetDatabaseError(
                 f"{path}: asset database version {index.get('version')} is not supported "
                 f"(this build reads version {FORMAT_VERSION})")
-        return cls([AssetRecord.from_dict(a) for a in index["assets"]], root=root)
+        return cls([AssetRecord.from_dict(a) for a in index["assets"]], root=root, library=index.get("library"))

@@ -152,6 +152,8 @@ def record_session(scene: Scene, path: str | Path, config: SessionConfig | None 
         "streams": json.dumps([s.to_dict() for s in config.streams], sort_keys=True),
         "versions": json.dumps(_versions(), sort_keys=True),
     }
+    if assets is not None:  # the evaluator rebuilds or checks the library by this identity
+        metadata["assets"] = json.dumps(assets.identity(), sort_keys=True)
     with SessionWriter(path, chunk_size=config.chunk_size) as w:
         w.write_metadata(metadata)
         w.write(topics.GROUND_TRUTH, encode_scene(scene), start, start)

@@ -13,6 +13,8 @@ Inference runs under ``torch.inference_mode``; it is meant for one CPU thread (t
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import torch
 
@@ -93,19 +95,54 @@ class IncrementalGenerator(Generator):
                 self._cache[o.id] = states[i]
         return self._keep([place(o.id, o.cls, pb[i], pf[i], self.assets) for i, o in enumerate(objs)])
 
+#: Loaded networks, shared by the generators of one process: (resolved path, mtime_ns, size,
+#: vocabulary, feature_dim) -> (network, metadata). Generators only run them under inference_mode.
+_NETS: dict[tuple, tuple] = {}
+_MAX_NETS = 32
+
+
+def resolve_checkpoint(checkpoint_dir, method: str, category: str) -> tuple[Path, str]:
+    """The checkpoint a trained method uses for ``category`` and the category it is loaded as.
+
+    ``{checkpoint_dir}/{method}-{category}.pt`` when it exists; else ``{method}-all.pt`` (the
+    all-categories model, loaded as category ``"all"``) when that exists; else the per-category
+    path (missing: the caller reports it).
+    """
+    path = checkpoint_path(checkpoint_dir, method, category)
+    if category != "all" and not path.is_file() and checkpoint_path(checkpoint_dir, method, "all").is_file():
+        return checkpoint_path(checkpoint_dir, method, "all"), "all"
+    return path, category
+
+
 def load_generator(method: str, checkpoint_dir, category: str, assets=None, vocab=None, cls=IncrementalGenerator):
-    """Load ``{checkpoint_dir}/{method}-{category}.pt`` (else ``{method}-all.pt``) into a generator class."""
+    """Load ``{checkpoint_dir}/{method}-{category}.pt`` (else ``{method}-all.pt``) into a generator class.
+
+    The checkpoint's stored method and category must be ``method`` and the category it is loaded
+    as (:func:`inc3d.train.checkpoint.load_checkpoint` refuses a mismatch). The generator's
+    ``checkpoint`` attribute says which file was used: ``{"path", "category", "fallback"}``
+    (``fallback`` True when ``{method}-all.pt`` stands in for a missing per-category file). A
+    network read once is shared by later generators of this process (keyed by the file's path,
+    modification time and size, so a rewritten file is read again).
+    """
     from inc3d.train.checkpoint import CheckpointError, load_checkpoint
 
-    path = checkpoint_path(checkpoint_dir, method, category)
-    if not path.is_file() and checkpoint_path(checkpoint_dir, method, "all").is_file():
-        path = checkpoint_path(checkpoint_dir, method, "all")
+    path, loaded_as = resolve_checkpoint(checkpoint_dir, method, category)
     if not path.is_file():
         raise CheckpointError(
             f"no checkpoint for method {method!r}, category {category!r}: expected {path}; train one with "
             f"`inc3d train --data DIR --category {category} --method {method} --out {checkpoint_dir}`")
-    net, _ = load_checkpoint(path, vocab=vocab, feature_dim=None if assets is None else assets.feature_dim)
-    return cls(net, assets, name=method)
+    st = path.stat()
+    feature_dim = None if assets is None else assets.feature_dim
+    key = (str(path.resolve()), st.st_mtime_ns, st.st_size, None if vocab is None else repr(vocab.to_dict()),
+           feature_dim, method, loaded_as)
+    if key not in _NETS:
+        while len(_NETS) >= _MAX_NETS:  # drop the oldest (5 methods x 3 categories fit)
+            del _NETS[next(iter(_NETS))]
+        _NETS[key] = load_checkpoint(path, vocab=vocab, feature_dim=feature_dim, method=method, category=loaded_as)
+    net, _ = _NETS[key]
+    gen = cls(net, assets, name=method)
+    gen.checkpoint = {"path": str(path), "category": loaded_as, "fallback": loaded_as != category}
+    return gen
 
 
 def register_trained(name: str, description: str, cls=IncrementalGenerator, **spec) -> MethodSpec:

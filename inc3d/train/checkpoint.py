@@ -11,7 +11,11 @@ A checkpoint is one ``torch.save`` of a dict::
 
 Only tensors, strings, numbers, lists and dicts: ``torch.load(path, weights_only=True)`` reads it
 without executing code. Loading against another vocabulary fails with
-:meth:`inc3d.vocab.Vocabulary.check_compatible`'s message.
+:meth:`inc3d.vocab.Vocabulary.check_compatible`'s message. A caller that loads a checkpoint *as* a
+method and category (``load_checkpoint(path, method=..., category=...)``, as
+:func:`inc3d.methods.incremental3d.load_generator` does) gets :class:`CheckpointError` naming both
+pairs when the stored ``method`` / ``category`` differ (a renamed or copied file); the
+all-categories model is loaded as category ``"all"``.
 """
 
 from __future__ import annotations
@@ -71,13 +75,17 @@ def save_checkpoint(path: str | os.PathLike, net: SceneGraphNet, method: str, ca
 
 
 def load_checkpoint(path: str | os.PathLike, vocab: Vocabulary | None = None,
-                    feature_dim: int | None = None) -> tuple[SceneGraphNet, dict]:
+                    feature_dim: int | None = None, method: str | None = None,
+                    category: str | None = None) -> tuple[SceneGraphNet, dict]:
     """Load a checkpoint written by :func:`save_checkpoint`.
 
     Args:
         path: the ``.pt`` file.
         vocab: the vocabulary the caller uses (default: SG-FRONT); must equal the checkpoint's.
         feature_dim: the asset database's shape-feature length, checked when given.
+        method: the method name it is loaded under; must equal the stored ``method`` when given.
+        category: the room category it is loaded under (``"all"`` for ``{method}-all.pt``); must
+            equal the stored ``category`` when given.
 
     Returns:
         (the network in eval mode, the metadata dict without ``state_dict``).
@@ -95,6 +103,13 @@ def load_checkpoint(path: str | os.PathLike, vocab: Vocabulary | None = None,
     if blob.get("version") != FORMAT_VERSION:
         raise CheckpointError(f"{path}: checkpoint version {blob.get('version')} is not supported "
                               f"(this build reads version {FORMAT_VERSION})")
+    stored = (blob.get("method"), blob.get("category"))
+    if (method is not None and stored[0] != method) or (category is not None and stored[1] != category):
+        raise CheckpointError(
+            f"{path}: checkpoint of method {stored[0]!r}, category {stored[1]!r}, but it is loaded as method "
+            f"{method if method is not None else stored[0]!r}, category "
+            f"{category if category is not None else stored[1]!r}; use the checkpoint trained for that "
+            f"method and category")
     trained_vocab = Vocabulary.from_dict(blob["vocabulary"])
     (vocab or DEFAULT_VOCABULARY).check_compatible(trained_vocab, what=f"checkpoint {path.name}")
     if feature_dim is not None and int(blob["feature_dim"]) != int(feature_dim):

@@ -24,6 +24,7 @@ Execution: ``workers=0`` runs units in this process; ``workers>=1`` (default: th
 from __future__ import annotations
 
 import concurrent.futures as cf
+import hashlib
 import json
 import math
 import os
@@ -45,24 +46,32 @@ from teleop_sim.evaluate.provenance import git_commit, machine_info
 from teleop_sim.evaluate.session import EvaluationError, RecoveredLogWarning, SessionData, load_session
 
 RESULTS_FORMAT = "teleop-inc3d-results"
-RESULTS_VERSION = 2  # 2: session rows carry wire_bytes_total and duration_s
+RESULTS_VERSION = 3  # 2: session rows carry wire_bytes_total and duration_s; 3: session.json carries "inputs"
 
 
 def default_method_factory(name: str, *, assets: AssetDatabase, checkpoint_dir: str, category: str):
     """Build a generator through :func:`inc3d.methods.make_method`.
 
     A trained method uses ``{name}-{category}.pt``; when that checkpoint is absent and
-    ``{name}-all.pt`` exists, the all-categories model is used instead.
+    ``{name}-all.pt`` exists, the all-categories model is used instead (the generator's
+    ``checkpoint`` attribute, and the unit's ``session.json``, say so). The checkpoint's stored
+    method and category must match (:func:`inc3d.train.checkpoint.load_checkpoint`).
     """
-    from inc3d.methods import METHODS, checkpoint_path, make_method
+    from inc3d.methods import METHODS, make_method
 
     if name not in METHODS:
         raise EvaluationError(f"unknown method {name!r}; expected one of: {', '.join(METHODS)}")
-    if METHODS[name].trainable and category != "all" \
-            and not checkpoint_path(checkpoint_dir, name, category).is_file() \
-            and checkpoint_path(checkpoint_dir, name, "all").is_file():
-        category = "all"  # one model for all categories when no per-category checkpoint exists
     return make_method(name, checkpoint_dir=checkpoint_dir, category=category, assets=assets)
+
+
+def method_checkpoint(name: str, checkpoint_dir: str, category: str) -> Path | None:
+    """The checkpoint file the default factory loads for a method and category (None: untrained method)."""
+    from inc3d.methods import METHODS
+    from inc3d.methods.incremental3d import resolve_checkpoint
+
+    if name not in METHODS or not METHODS[name].trainable:
+        return None
+    return resolve_checkpoint(checkpoint_dir, name, category)[0]
 
 
 @dataclass
@@ -104,7 +113,8 @@ class SweepConfig:
         noises: noise settings; each unit gets one.
         eval: playback settings.
         assets_dir: asset database directory; default: the log's ``assets_dir`` config entry, else
-            the procedural library rebuilt from the log's ``asset_seed`` (default 0).
+            the procedural library of the seed the log names (``assets`` metadata; see
+            :func:`resolve_assets`), from the asset cache.
         checkpoint_dir: where ``{method}-{category}.pt`` live.
         workers: 0 = in this process; None = one process per CPU; n = n processes.
         scheduler: Dask scheduler address; overrides ``workers``.
@@ -154,7 +164,8 @@ class SweepConfig:
 
 @dataclass
 class SweepResult:
-    """What a sweep did: unit keys computed, skipped (already done) and failed (key -> error)."""
+    """What a sweep did: unit keys computed, skipped (already done with the same inputs) and failed
+    (key -> error); ``warnings``: damaged logs, assumed asset libraries, and recomputed stale units."""
 
     out_dir: Path
     computed: list[str]
@@ -173,31 +184,103 @@ def _session_for(spec: UnitSpec) -> tuple[SessionData, list[str]]:
         return spec.source, []
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
-        if spec.source not in _SESSIONS:
+        try:
+            st = os.stat(spec.source)
+            key = f"{spec.source}:{st.st_mtime_ns}:{st.st_size}"  # a rewritten log is read again
+        except OSError:
+            key = spec.source  # load_session says what is wrong
+        if key not in _SESSIONS:
             _SESSIONS.clear()  # keep one log in memory per worker
-            _SESSIONS[spec.source] = load_session(spec.source)
-    return _SESSIONS[spec.source], [str(w.message) for w in caught]
+            _SESSIONS[key] = load_session(spec.source)
+    return _SESSIONS[key], [str(w.message) for w in caught]
 
 
-def resolve_assets(assets_dir: str | None, session_config: dict) -> AssetDatabase:
-    """The asset database for a unit (see :class:`SweepConfig`); cached per process."""
+class AssetIdentityWarning(UserWarning):
+    """A log that does not name its asset library: the evaluator says what it assumes."""
+
+
+class StaleUnitWarning(UserWarning):
+    """A finished unit whose inputs changed since it was computed; it is recomputed."""
+
+
+_ASSET_WARNING_START = "asset library not named: "
+
+
+def asset_identity(session_config: dict, log: str = "the log") -> dict | None:
+    """The asset identity a log's metadata records (``assets``: ``{"content_hash", "seed", ...}``),
+    or None for logs recorded before it existed.
+
+    Raises:
+        EvaluationError: the entry is there but not a JSON object with a string ``content_hash``.
+    """
+    raw = session_config.get("assets")
+    if raw is None:
+        return None
+    if isinstance(raw, str):
+        try:
+            raw = json.loads(raw)
+        except ValueError:
+            raw = None
+    if not isinstance(raw, dict) or not isinstance(raw.get("content_hash"), str) \
+            or not (raw.get("seed") is None or (isinstance(raw.get("seed"), int) and not isinstance(raw.get("seed"), bool))):
+        raise EvaluationError(f"{log}: metadata 'assets' must be a JSON object with a string content_hash and an "
+                              f"integer or null seed, got {session_config.get('assets')!r}")
+    return raw
+
+
+def _load_dir(where: str) -> AssetDatabase:
+    """A database directory, loaded once per process (again when its index.json changes)."""
+    index = Path(where, "index.json")
+    st = index.stat()
+    key = f"dir:{Path(where).resolve()}:{st.st_mtime_ns}:{st.st_size}"
+    if key not in _ASSETS:
+        db = AssetDatabase.load(where)
+        for rec in db.records:  # preload: mesh file reads must not count as compute time
+            db.mesh(rec.asset_id)
+        _ASSETS[key] = db
+    return _ASSETS[key]
+
+
+def resolve_assets(assets_dir: str | None, session_config: dict, log: str = "the log") -> AssetDatabase:
+    """The asset database of a unit; loaded or built once per process (and per machine: the cache).
+
+    - ``assets_dir`` (``--assets DIR``), else the log's ``assets_dir`` config entry: that directory.
+    - Else the procedural library of the seed (and ``per_class``) the log's ``assets`` metadata
+      names, from :func:`teleop_sim.world.asset_cache.cached_asset_database`. A log recorded with
+      the user's own database (seed null) needs ``--assets DIR``.
+    - A log without ``assets`` metadata (recorded before logs carried it): the procedural library
+      of its ``asset_seed`` config entry, else seed 0, the only library those versions recorded
+      with by default, with an :class:`AssetIdentityWarning` saying so.
+
+    A log that names its library is only evaluated with a database of the same content hash
+    (:meth:`inc3d.assets.AssetDatabase.content_hash`): anything else is refused with an
+    :class:`EvaluationError` naming both hashes and where the database came from.
+    """
+    ident = asset_identity(session_config, log)
     where = assets_dir or session_config.get("assets_dir")
     if where and Path(where, "index.json").is_file():
-        key = str(Path(where).resolve())
-        if key not in _ASSETS:
-            db = AssetDatabase.load(where)
-            for rec in db.records:  # preload: mesh file reads must not count as compute time
-                db.mesh(rec.asset_id)
-            _ASSETS[key] = db
-        return _ASSETS[key]
-    if assets_dir:
+        db, what = _load_dir(str(where)), f"the asset database at {where}"
+    elif assets_dir:
         raise EvaluationError(f"no asset database at {assets_dir} (expected {Path(assets_dir, 'index.json')})")
-    seed = int(session_config.get("asset_seed", 0))
-    key = f"procedural:{seed}"
-    if key not in _ASSETS:
-        from teleop_sim.world.asset_library import build_asset_database
-        _ASSETS[key] = build_asset_database(seed=seed)
-    return _ASSETS[key]
+    else:
+        from teleop_sim.world.asset_cache import cache_dir, cached_asset_database
+        if ident is None:
+            seed, per_class = int(session_config.get("asset_seed", 0)), None
+            warnings.warn(AssetIdentityWarning(
+                f"{_ASSET_WARNING_START}{log} does not name its asset library (recorded before logs carried it): assuming the "
+                f"procedural library of seed {seed}; pass --assets DIR if it was recorded with another"), stacklevel=2)
+        elif ident.get("seed") is None:
+            raise EvaluationError(f"{log} was recorded with the user's own asset database (content hash "
+                                  f"{ident['content_hash']}), not the procedural library: pass it with --assets DIR")
+        else:
+            seed, per_class = int(ident["seed"]), ident.get("per_class")
+        db, _ = cached_asset_database(seed, per_class)
+        what = f"the procedural library of seed {seed} (asset cache under {cache_dir()})"
+    if ident is not None and db.content_hash() != ident["content_hash"]:
+        raise EvaluationError(f"{log} was recorded with the asset library of content hash {ident['content_hash']}, "
+                              f"but {what} has content hash {db.content_hash()}: evaluate with the database "
+                              f"the session was recorded with (--assets DIR)")
+    return db
 
 
 def _write_json(path: Path, obj) -> None:
@@ -222,28 +305,110 @@ def _clean(d: dict) -> dict:
     return {k: (None if isinstance(v, float) and not math.isfinite(v) else v) for k, v in d.items()}
 
 
-def unit_done(unit_dir: Path) -> bool:
-    """A unit is done when its ``session.json`` exists and has this build's results version."""
+_DIGESTS: dict[tuple, str] = {}
+
+
+def file_digest(path: str | os.PathLike) -> str:
+    """SHA-256 hex of a file's bytes; computed once per process per (path, mtime, size)."""
+    p = Path(path)
+    st = p.stat()
+    key = (str(p.resolve()), st.st_mtime_ns, st.st_size)
+    if key not in _DIGESTS:
+        h = hashlib.sha256()
+        with open(p, "rb") as fh:
+            for block in iter(lambda: fh.read(1 << 20), b""):
+                h.update(block)
+        _DIGESTS[key] = h.hexdigest()
+    return _DIGESTS[key]
+
+
+def unit_inputs(spec: UnitSpec, session: SessionData, assets: AssetDatabase, checkpoint: Path | None) -> dict:
+    """The fingerprint of every input of a unit (stored as ``inputs`` in its ``session.json``).
+
+    ``log``: the log file's name and SHA-256 (a ready :class:`SessionData` has no file: its id only);
+    ``assets``: the content hash of the database used; ``checkpoint``: the file's name, SHA-256 and
+    the category it was loaded as (``fallback`` when ``{method}-all.pt`` stood in), None for an
+    untrained method or a custom factory; ``method``, ``noise``, ``eval``: the unit's settings.
+    """
+    if isinstance(spec.source, SessionData):
+        log = {"session_id": spec.source.session_id, "sha256": None}
+    else:
+        log = {"name": Path(spec.source).name, "sha256": file_digest(spec.source)}
+    ckpt = None
+    if checkpoint is not None:
+        loaded_as = checkpoint.stem[len(spec.method) + 1:]
+        ckpt = {"name": checkpoint.name, "sha256": file_digest(checkpoint) if checkpoint.is_file() else "missing",
+                "category": loaded_as, "fallback": loaded_as != session.room_type}
+    inputs = {"log": log, "assets": assets.content_hash(), "checkpoint": ckpt, "method": spec.method,
+              "noise": asdict(spec.noise), "eval": asdict(spec.eval)}
+    return json.loads(json.dumps(inputs, sort_keys=True, default=_json_default))  # as stored
+
+
+def _read_info(unit_dir: Path) -> dict | None:
+    """A finished unit's ``session.json`` of this results version, else None."""
     try:
-        return json.loads((Path(unit_dir) / "session.json").read_text()).get("version") == RESULTS_VERSION
+        info = json.loads((Path(unit_dir) / "session.json").read_text())
     except (OSError, ValueError):
+        return None
+    return info if isinstance(info, dict) and info.get("version") == RESULTS_VERSION else None
+
+
+def changed_inputs(unit_dir: Path, inputs: dict) -> list[str] | None:
+    """Which inputs of a finished unit differ from ``inputs`` (empty: none); None when not finished."""
+    info = _read_info(unit_dir)
+    if info is None:
+        return None
+    stored = info.get("inputs") if isinstance(info.get("inputs"), dict) else {}
+    return [k for k in inputs if stored.get(k) != inputs[k]]
+
+
+def unit_done(unit_dir: Path, inputs: dict | None = None) -> bool:
+    """A unit is done when its ``session.json`` exists with this build's results version and, when
+    ``inputs`` is given (:func:`unit_inputs`), was computed from exactly those inputs."""
+    changed = changed_inputs(unit_dir, inputs or {})
+    return changed is not None and not changed
+
+
+def _unit_context(spec: UnitSpec):
+    """(session, warnings, assets, inputs) of a unit; raises EvaluationError when unusable."""
+    session, warns = _session_for(spec)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        assets = resolve_assets(spec.assets_dir, session.config, log=f"log {session.source or spec.session_id}")
+    warns = warns + [str(w.message) for w in caught]
+    checkpoint = None if spec.method_factory is not None else \
+        method_checkpoint(spec.method, spec.checkpoint_dir, session.room_type)
+    return session, warns, assets, unit_inputs(spec, session, assets, checkpoint)
+
+
+def unit_is_current(spec: UnitSpec) -> bool:
+    """Whether a unit is finished and was computed from exactly its present inputs."""
+    if _read_info(spec.unit_dir()) is None:
         return False
+    try:
+        inputs = _unit_context(spec)[3]
+    except EvaluationError:
+        return False  # run_unit reports it
+    return unit_done(spec.unit_dir(), inputs)
 
 
 def run_unit(spec: UnitSpec) -> dict:
-    """Evaluate one unit and write it atomically; skip it when already done.
+    """Evaluate one unit and write it atomically; skip it when done with the same inputs.
+
+    A finished unit whose inputs changed since it was computed (log, assets, checkpoint, method,
+    noise or evaluation settings: :func:`unit_inputs`) is recomputed, and a warning names what changed.
 
     Returns:
-        ``{"key", "status": "computed" | "skipped" | "failed", "error", "warnings"}``.
+        ``{"key", "status": "computed" | "skipped" | "failed", "error", "warnings", "notes"}``
+        (``warnings``: damaged log, assumed asset library; ``notes``: why a unit was recomputed).
     """
     final = spec.unit_dir()
-    if unit_done(final):
-        return {"key": spec.key, "status": "skipped", "error": None, "warnings": []}
-    if final.exists():  # written by another results version: recompute
-        shutil.rmtree(final, ignore_errors=True)
     try:
-        session, warns = _session_for(spec)
-        assets = resolve_assets(spec.assets_dir, session.config)
+        session, warns, assets, inputs = _unit_context(spec)
+        changed = changed_inputs(final, inputs)
+        if changed == []:
+            return {"key": spec.key, "status": "skipped", "error": None, "warnings": []}
+        notes = [f"unit {spec.key} recomputed: its {', '.join(changed)} changed since it was computed"] if changed else []
         factory = spec.method_factory or default_method_factory
         try:
             generator = factory(spec.method, assets=assets, checkpoint_dir=spec.checkpoint_dir,
@@ -272,7 +437,7 @@ def run_unit(spec: UnitSpec) -> dict:
     info = {"format": RESULTS_FORMAT, "version": RESULTS_VERSION, "key": spec.key,
             "source": session.source or spec.session_id, "session_config": session.config,
             "streams": {k: {**v, "latencies_ns": list(v.get("latencies_ns", []))} for k, v in session.streams.items()},
-            "noise": asdict(spec.noise), "eval": asdict(spec.eval), "summary": _clean(result.summary)}
+            "noise": asdict(spec.noise), "eval": asdict(spec.eval), "inputs": inputs, "summary": _clean(result.summary)}
     _write_json(tmp / "session.json", info)
     if spec.foxglove:
         from teleop_sim.evaluate.foxglove import export_session
@@ -280,11 +445,18 @@ def run_unit(spec: UnitSpec) -> dict:
         fox.mkdir(parents=True, exist_ok=True)
         export_session(fox / f"{spec.session_id}__{spec.method}.mcap", session, {spec.method: result.trace},
                        assets, meshes=spec.foxglove_meshes)
+    if final.exists():  # stale (other inputs or results version): replaced only now that the new one is complete
+        old = final.parent / f".tmp-{spec.key}-old-{uuid.uuid4().hex[:8]}"
+        try:
+            os.rename(final, old)
+            shutil.rmtree(old, ignore_errors=True)
+        except OSError:
+            pass
     try:
         os.rename(tmp, final)
     except OSError:  # another worker finished the same unit first
         shutil.rmtree(tmp, ignore_errors=True)
-    return {"key": spec.key, "status": "computed", "error": None, "warnings": warns}
+    return {"key": spec.key, "status": "computed", "error": None, "warnings": warns, "notes": notes}
 
 
 # -- the sweep -----------------------------------------------------------------------------------
@@ -301,10 +473,10 @@ def run_sweep(config: SweepConfig, client=None, progress: Callable[[dict], None]
     for stale in (out / "units").glob(".tmp-*"):  # left by an interrupted run
         shutil.rmtree(stale, ignore_errors=True)
     units = config.units()
-    todo = [u for u in units if not unit_done(u.unit_dir())]
-    todo_keys = {u.key for u in todo}
+    current = [unit_is_current(u) for u in units]  # finished with the same inputs: skipped
+    todo = [u for u, c in zip(units, current) if not c]
     statuses = [{"key": u.key, "status": "skipped", "error": None, "warnings": []}
-                for u in units if u.key not in todo_keys]
+                for u, c in zip(units, current) if c]
     def done(st):
         statuses.append(st)
         if progress:
@@ -328,11 +500,15 @@ def run_sweep(config: SweepConfig, client=None, progress: Callable[[dict], None]
             if w not in seen:
                 seen.add(w)
                 warns.append(w)
-                warnings.warn(RecoveredLogWarning(w), stacklevel=2)
+                category = AssetIdentityWarning if w.startswith(_ASSET_WARNING_START) else RecoveredLogWarning
+                warnings.warn(category(w), stacklevel=2)
+    notes = [n for st in statuses for n in st.get("notes", [])]
+    for n in notes:
+        warnings.warn(StaleUnitWarning(n), stacklevel=2)
     failed = {s["key"]: s["error"] for s in statuses if s["status"] == "failed"}
     collect_results(out, failed=failed, warnings_seen=warns)
     return SweepResult(out, [s["key"] for s in statuses if s["status"] == "computed"],
-                       [s["key"] for s in statuses if s["status"] == "skipped"], failed, warns)
+                       [s["key"] for s in statuses if s["status"] == "skipped"], failed, warns + notes)
 
 
 def _run_dask(todo, client, scheduler, done):

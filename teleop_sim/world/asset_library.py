@@ -114,7 +114,8 @@ def build_asset_database(seed: int = 0, per_class: int | None = DEFAULT_PER_CLAS
         classes: fine classes to build; default :data:`WORLD_CLASSES`.
 
     Returns:
-        An in-memory :class:`AssetDatabase` (meshes held in memory; ``save`` writes them).
+        An in-memory :class:`AssetDatabase` (meshes held in memory; ``save`` writes them) whose
+        ``library`` is ``{"seed", "per_class"}`` (plus ``"classes"`` when not the default ones).
     """
     if per_class is not None and (not isinstance(per_class, (int, np.integer)) or per_class < 1):
         raise AssetLibraryError(f"per_class must be an integer >= 1, got {per_class!r}")
@@ -132,4 +133,7 @@ def build_asset_database(seed: int = 0, per_class: int | None = DEFAULT_PER_CLAS
             aid = asset_id(cls, i)
             records.append(AssetRecord(aid, cls, style, material, extents, compute_shape_feature(unit)))
             meshes[aid] = unit
-    return AssetDatabase(records, meshes)
+    library = {"seed": int(seed), "per_class": None if per_class is None else int(per_class)}
+    if tuple(classes) != tuple(WORLD_CLASSES):
+        library["classes"] = list(classes)
+    return AssetDatabase(records, meshes, library=library)

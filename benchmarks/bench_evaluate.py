@@ -1,0 +1,166 @@
+"""Evaluator overhead: 180 default sessions with Incremental3D in one process, this build vs a reference.
+
+    python benchmarks/bench_evaluate.py                        # reference: the commit before issue 8's evaluator work
+    python benchmarks/bench_evaluate.py --reference HEAD~3 --repeats 2
+    python benchmarks/bench_evaluate.py --logs /tmp/logs       # reuse recorded logs (recorded there when missing)
+
+What it does:
+
+1. Records the default run's main sessions once (``teleop-sim run``'s setup: the procedural asset
+   library of seed 0, 60 test rooms per category of ``generate_split``, the ``verizon-lte-up``
+   link, the run's session seeds) into a temporary directory, with this build's recorder.
+2. Evaluates ``incremental3d`` on all of them in **one process** (``SweepConfig(workers=0)``,
+   default ``EvalConfig``, assets rebuilt from the logs' seed, as ``teleop-sim evaluate logs/``
+   does), once with a **reference** build (``--reference REV``, checked out with ``git worktree``
+   into a temporary directory) and once with **this** build (with a cold asset cache, then warm:
+   the asset database is built once per machine). Each evaluation runs in a fresh subprocess that
+   imports torch before the clock starts.
+3. Prints, per build: the wall time of the sweep (``total``), the method's compute time (sum of
+   ``compute_ns``: generator ``apply`` plus placing meshes, what Table 1 times) and the rest
+   (reading logs, ground-truth sampling, metrics, writing results, collecting), and the ratio of
+   the reference's rest to this build's. Then it checks that the per-object metrics of the two
+   builds are equal (``objects.parquet``: boxes, errors, CD, F-score, assets).
+
+On a shared machine the numbers move with the load; ``--repeats`` keeps the fastest of N runs.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+#: The last commit before issue 8's evaluator work (k-d tree metrics were already in it).
+DEFAULT_REFERENCE = "662d382"
+METRIC_COLUMNS = ("object_id", "gt_asset", "pred_asset", "missing", "e_pos_cm", "e_size_cm", "e_ang_deg",
+                  "cd", "fscore", "same_asset", "pred_cx", "pred_cy", "pred_cz", "pred_sx", "pred_sy", "pred_sz",
+                  "pred_yaw")
+
+
+def record_default_logs(out: Path) -> list[Path]:
+    """The default run's main sessions (60 test rooms per category over verizon-lte-up) into ``out``."""
+    sys.path.insert(0, str(ROOT))
+    from teleop_sim.link import LinkConfig
+    from teleop_sim.record import SessionConfig, record_session
+    from teleop_sim.run import LINKS, RunConfig, _session_seed
+    from teleop_sim.world.asset_library import build_asset_database
+    from teleop_sim.world.rooms import generate_split
+
+    rc = RunConfig()
+    out.mkdir(parents=True, exist_ok=True)
+    assets = build_asset_database(seed=rc.asset_seed)
+    cfg = SessionConfig(link=LinkConfig(**LINKS[rc.link]))
+    paths = []
+    for ci, c in enumerate(rc.categories):
+        for i, scene in enumerate(generate_split(c, "test", rc.sessions_per_category, rc.seed, assets)):
+            p = out / f"{scene.scene_id}__{rc.link}.mcap"
+            if not p.is_file():
+                record_session(scene, p, cfg, seed=_session_seed(rc.seed, ci, i, 0), assets=assets)
+            paths.append(p)
+    return paths
+
+
+def worker(root: str, logs: str, out: str, checkpoints: str) -> dict:
+    """One timed sweep in this process with the code under ``root``; returns the timings."""
+    sys.path.insert(0, root)
+    import torch  # noqa: F401 - imported before the clock starts, as in a long-lived worker
+    import pandas as pd
+    from teleop_sim.evaluate import EvalConfig, SweepConfig, run_sweep
+
+    sources = sorted(str(p) for p in Path(logs).glob("*.mcap"))
+    cfg = SweepConfig(sources, ["incremental3d"], out, eval=EvalConfig(), workers=0, checkpoint_dir=checkpoints)
+    t = time.perf_counter()
+    result = run_sweep(cfg)
+    total = time.perf_counter() - t
+    compute = float(pd.read_parquet(Path(out) / "updates.parquet")["compute_ns"].sum()) / 1e9
+    return {"total_s": total, "compute_s": compute, "rest_s": total - compute, "units": len(result.computed),
+            "failed": len(result.failed)}
+
+
+def run_worker(root: Path, logs: Path, out: Path, checkpoints: Path, cache: Path) -> dict:
+    env = {**os.environ, "PYTHONPATH": str(root), "TELEOP_CACHE_DIR": str(cache)}
+    cmd = [sys.executable, str(Path(__file__).resolve()), "--worker", str(root), "--logs", str(logs),
+           "--out", str(out), "--checkpoints", str(checkpoints)]
+    proc = subprocess.run(cmd, env=env, cwd=str(root), capture_output=True, text=True)
+    if proc.returncode != 0:
+        raise SystemExit(f"evaluation with {root} failed:\n{proc.stderr[-3000:]}")
+    return json.loads(proc.stdout.strip().splitlines()[-1])
+
+
+def compare_objects(a: Path, b: Path) -> str:
+    import numpy as np
+    import pandas as pd
+    x = pd.read_parquet(a / "objects.parquet").sort_values(["session", "object_id"]).reset_index(drop=True)
+    y = pd.read_parquet(b / "objects.parquet").sort_values(["session", "object_id"]).reset_index(drop=True)
+    if len(x) != len(y):
+        return f"DIFFERENT: {len(x)} vs {len(y)} object rows"
+    bad = []
+    for c in METRIC_COLUMNS:
+        u, v = x[c].to_numpy(), y[c].to_numpy()
+        if u.dtype.kind == "f":
+            same = np.array_equal(u, v, equal_nan=True)
+        else:
+            same = list(u) == list(v)
+        if not same:
+            bad.append(c)
+    return f"identical ({len(x)} objects, columns {', '.join(METRIC_COLUMNS)})" if not bad else \
+        f"DIFFERENT in {', '.join(bad)}"
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--reference", default=DEFAULT_REFERENCE, help="git revision of the reference build")
+    ap.add_argument("--logs", default=None, help="directory of recorded logs (recorded there when empty)")
+    ap.add_argument("--repeats", type=int, default=1, help="runs per build; the fastest is kept")
+    ap.add_argument("--checkpoints", default=str(ROOT / "checkpoints"))
+    ap.add_argument("--worker", default=None, help=argparse.SUPPRESS)
+    ap.add_argument("--out", default=None, help=argparse.SUPPRESS)
+    args = ap.parse_args(argv)
+    if args.worker:
+        print(json.dumps(worker(args.worker, args.logs, args.out, args.checkpoints)))
+        return 0
+    if args.repeats < 1:
+        print(f"--repeats must be >= 1, got {args.repeats}", file=sys.stderr)
+        return 2
+    tmp = Path(tempfile.mkdtemp(prefix="bench-evaluate-"))
+    logs = Path(args.logs) if args.logs else tmp / "logs"
+    t = time.perf_counter()
+    n = len(record_default_logs(logs))
+    print(f"logs: {n} sessions in {logs} ({time.perf_counter() - t:.1f} s)")
+    ref_root = tmp / "reference"
+    subprocess.run(["git", "-C", str(ROOT), "worktree", "add", "--detach", str(ref_root), args.reference],
+                   check=True, capture_output=True)
+    checkpoints = Path(args.checkpoints).resolve()
+    try:
+        runs: dict[str, dict] = {}
+        for rep in range(args.repeats):
+            for name, root, cache in (("reference", ref_root, tmp / "cache-ref"),
+                                      ("this build, cold cache", ROOT, tmp / f"cache-cold-{rep}"),
+                                      ("this build, warm cache", ROOT, tmp / f"cache-cold-{rep}")):
+                out = tmp / f"out-{name.replace(' ', '').replace(',', '-')}-{rep}"
+                r = run_worker(root, logs, out, checkpoints, cache)
+                r["out"] = out
+                if name not in runs or r["total_s"] < runs[name]["total_s"]:
+                    runs[name] = r
+        ref = runs["reference"]
+        print(f"\nincremental3d, {n} sessions, one process (reference = {args.reference}):")
+        print(f"{'build':<26} {'total s':>8} {'compute s':>10} {'rest s':>8} {'rest ratio':>11}")
+        for name, r in runs.items():
+            print(f"{name:<26} {r['total_s']:8.2f} {r['compute_s']:10.2f} {r['rest_s']:8.2f} "
+                  f"{ref['rest_s'] / r['rest_s']:10.1f}x   ({r['units']} units, {r['failed']} failed)")
+        print(f"\nper-object metrics, reference vs this build: "
+              f"{compare_objects(ref['out'], runs['this build, warm cache']['out'])}")
+        print(f"load average: {', '.join(f'{x:.2f}' for x in os.getloadavg())}")
+    finally:
+        subprocess.run(["git", "-C", str(ROOT), "worktree", "remove", "--force", str(ref_root)], capture_output=True)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
