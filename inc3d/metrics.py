@@ -150,7 +150,8 @@ def _boxes(name: str, boxes) -> np.ndarray:
 def nearest_distances(src, dst) -> np.ndarray:
     """(N,) unsquared Euclidean distance from each point of ``src`` (N, 3) to its nearest in ``dst`` (M, 3)."""
     s, d = _points("src", src), _points("dst", dst)
-    dist, _ = cKDTree(d).query(s, k=1)
+    # an unbalanced tree builds faster; the nearest distance does not depend on the tree's shape
+    dist, _ = cKDTree(d, balanced_tree=False, compact_nodes=False).query(s, k=1)
     return np.asarray(dist, dtype=np.float64)
 
 
@@ -228,12 +229,21 @@ def sample_surface(vertices, faces, n: int = DEFAULT_NUM_POINTS, seed: int = 0) 
     if n < 1:
         raise ValueError(f"n must be >= 1, got {n}")
     tri = v[f]  # (F, 3, 3)
-    area = 0.5 * np.linalg.norm(np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]), axis=1)
+    e1, e2 = tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]
+    # |e1 x e2| written out: the same arithmetic as np.cross + np.linalg.norm, without their overhead
+    cx = e1[:, 1] * e2[:, 2] - e1[:, 2] * e2[:, 1]
+    cy = e1[:, 2] * e2[:, 0] - e1[:, 0] * e2[:, 2]
+    cz = e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0]
+    area = 0.5 * np.sqrt(cx * cx + cy * cy + cz * cz)
     total = area.sum()
     if not total > 0:
         return np.repeat(v.mean(axis=0, keepdims=True), n, axis=0)
     rng = np.random.default_rng(seed)
-    idx = rng.choice(len(f), size=n, p=area / total)
+    # faces drawn with probability area / total: what rng.choice(F, n, p=area / total) does (inverse
+    # CDF of one uniform per point, the same draws), without its validation of p
+    cdf = (area / total).cumsum()
+    cdf /= cdf[-1]
+    idx = cdf.searchsorted(rng.random(n), side="right")
     r1, r2 = rng.random(n), rng.random(n)
     flip = r1 + r2 > 1
     r1[flip], r2[flip] = 1 - r1[flip], 1 - r2[flip]

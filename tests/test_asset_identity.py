@@ -134,7 +134,7 @@ def test_evaluator_builds_the_logs_library_and_refuses_another(tmp_path):
 
 @pytest.mark.slow
 def test_old_log_without_identity_warns_what_it_assumes():
-    with pytest.warns(AssetIdentityWarning, match="asset library not named: log old.mcap does not name its asset library.*seed 0"):
+    with pytest.warns(AssetIdentityWarning, match="asset library not named: logs recorded before .* seed 0 \\(assumed\\)"):
         db = resolve_assets(None, {}, log="log old.mcap")
     assert db.library["seed"] == 0 and db.content_hash() == asset_cache.cached_asset_database(0)[0].content_hash()
 

@@ -299,17 +299,13 @@ def evaluate_session(session: SessionData, generator, method: str, assets: Asset
         row.update(cd=cd, fscore=f, same_asset=(p is not None and p.asset_id == obj.asset_id))
         obj_rows.append(row)
 
-    updates = pd.DataFrame(rows)
-    objects = pd.DataFrame(obj_rows)
-    if len(objects):
-        objects["node_id"] = objects["node_id"].astype("Int64")  # None for a missed object
-    nodes = node_table(session, pairing)
     ident = {"session": session.session_id, "scene_id": gt.scene_id, "room_type": session.room_type,
              "link": session.link, "method": method, "noise_kind": noise.kind, "noise_rate": float(noise.rate),
              "noise": noise.label, "pacing": config.pacing}
-    for df in (updates, objects):
-        for k, v in reversed(list(ident.items())):
-            df.insert(0, k, v)
+    updates, objects = _frame(ident, rows), _frame(ident, obj_rows)
+    if len(objects):
+        objects["node_id"] = objects["node_id"].astype("Int64")  # None for a missed object
+    nodes = node_table(session, pairing)
     for k in ("scene_id", "session"):
         nodes.insert(0, k, ident[k])
     summary = dict(ident)
@@ -318,9 +314,22 @@ def evaluate_session(session: SessionData, generator, method: str, assets: Asset
     return UnitResult(updates, objects, summary, trace, nodes)
 
 
+def _frame(ident: dict, rows: list[dict]) -> pd.DataFrame:
+    """``rows`` as a DataFrame with the unit's identity columns first (one constructor call:
+    inserting columns one by one costs more than the rest of the table)."""
+    n = len(rows)
+    cols = {k: [v] * n for k, v in ident.items()}
+    for k in (rows[0] if rows else ()):
+        cols[k] = [r[k] for r in rows]
+    return pd.DataFrame(cols)
+
+
 def _session_summary(updates: pd.DataFrame, objects: pd.DataFrame, session: SessionData, noisy, n_missing,
                      config: EvalConfig) -> dict:
     n = len(updates)
+    u = {c: updates[c].to_numpy() for c in ("latency_ns", "queue_ns", "link_ns")} if n else {}  # numpy, not Series
+    o = {c: objects[c].to_numpy() for c in ("e_pos_cm", "e_size_cm", "e_ang_deg", "cd", "fscore")} \
+        if len(objects) else {c: np.zeros(0) for c in ("e_pos_cm", "e_size_cm", "e_ang_deg", "cd", "fscore")}
     compute = updates["compute_ns"].to_numpy(dtype=np.float64) / 1e9 if n else np.zeros(0)
     fin = updates["finish_ns"].to_numpy(dtype=np.int64) if n else np.zeros(0, dtype=np.int64)
     if config.pacing == "realtime":
@@ -343,17 +352,17 @@ def _session_summary(updates: pd.DataFrame, objects: pd.DataFrame, session: Sess
         "compute_s_mean": _mean(compute), "compute_s_median": _pctl(compute, 50), "compute_s_p95": _pctl(compute, 95),
         "compute_hz": 1.0 / _mean(compute) if n and _mean(compute) > 0 else math.nan,
         "update_rate_hz": rate,
-        "latency_ms_p50": _pctl(updates["latency_ns"] / 1e6, 50) if n else math.nan,
-        "latency_ms_p95": _pctl(updates["latency_ns"] / 1e6, 95) if n else math.nan,
-        "latency_ms_mean": _mean(updates["latency_ns"] / 1e6) if n else math.nan,
-        "queue_ms_mean": _mean(updates["queue_ns"] / 1e6) if n else math.nan,
-        "link_ms_p50": _pctl(updates["link_ns"] / 1e6, 50) if n else math.nan,
-        "link_ms_p95": _pctl(updates["link_ns"] / 1e6, 95) if n else math.nan,
+        "latency_ms_p50": _pctl(u["latency_ns"].astype(np.float64) / 1e6, 50) if n else math.nan,
+        "latency_ms_p95": _pctl(u["latency_ns"].astype(np.float64) / 1e6, 95) if n else math.nan,
+        "latency_ms_mean": _mean(u["latency_ns"].astype(np.float64) / 1e6) if n else math.nan,
+        "queue_ms_mean": _mean(u["queue_ns"].astype(np.float64) / 1e6) if n else math.nan,
+        "link_ms_p50": _pctl(u["link_ns"].astype(np.float64) / 1e6, 50) if n else math.nan,
+        "link_ms_p95": _pctl(u["link_ns"].astype(np.float64) / 1e6, 95) if n else math.nan,
         "bytes_per_update": wire / n if n else math.nan, "wire_bytes_total": wire, "duration_s": span,
         "bandwidth_kbps": wire * 8 / 1e3 / span if n and span > 0 else math.nan,
-        "e_pos_cm": _mean(objects["e_pos_cm"]), "e_size_cm": _mean(objects["e_size_cm"]),
-        "e_ang_deg": _mean(objects["e_ang_deg"]),
-        "cd": _mean(objects["cd"]), "fscore": _mean(objects["fscore"]),
+        "e_pos_cm": _mean(o["e_pos_cm"]), "e_size_cm": _mean(o["e_size_cm"]),
+        "e_ang_deg": _mean(o["e_ang_deg"]),
+        "cd": _mean(o["cd"]), "fscore": _mean(o["fscore"]),
         "retrieval_acc": _mean(objects["same_asset"].astype(float)) if len(objects) else math.nan,
         "n_points": config.n_points, "fscore_threshold": config.fscore_threshold,
         "chamfer_directions": config.chamfer_directions, "seed": config.seed,

@@ -3,9 +3,9 @@
 On disk (``OUT`` is the results directory)::
 
     OUT/units/<session>__<method>__<noise>__<pacing>/
-        updates.parquet   one row per played update
-        objects.parquet   one row per ground-truth object (final scene)
-        nodes.parquet     one row per node the robot emitted (rendered sessions; perception errors)
+        updates.arrow     one row per played update (Arrow IPC file; pandas: pd.read_feather)
+        objects.arrow     one row per ground-truth object (final scene)
+        nodes.arrow       one row per node the robot emitted (rendered sessions; perception errors)
         session.json      the session row, plus the unit's spec
     OUT/sample_frames/<session>/{colour,depth}.png   a rendered session's sample camera frame
     OUT/updates.parquet, OUT/objects.parquet, OUT/nodes.parquet, OUT/sessions.parquet   all units concatenated
@@ -49,7 +49,7 @@ from teleop_sim.evaluate.provenance import git_commit, machine_info
 from teleop_sim.evaluate.session import EvaluationError, RecoveredLogWarning, SessionData, load_session
 
 RESULTS_FORMAT = "teleop-inc3d-results"
-RESULTS_VERSION = 4  # 2: wire_bytes_total, duration_s; 3: perception pairing, nodes.parquet; 4: "inputs" fingerprint
+RESULTS_VERSION = 4  # 2: wire_bytes_total, duration_s; 3: perception pairing, nodes; 4: "inputs" fingerprint, unit tables as .arrow
 
 
 def default_method_factory(name: str, *, assets: AssetDatabase, checkpoint_dir: str, category: str):
@@ -273,8 +273,9 @@ def resolve_assets(assets_dir: str | None, session_config: dict, log: str = "the
         if ident is None:
             seed, per_class = int(session_config.get("asset_seed", 0)), None
             warnings.warn(AssetIdentityWarning(
-                f"{_ASSET_WARNING_START}{log} does not name its asset library (recorded before logs carried it): assuming the "
-                f"procedural library of seed {seed}; pass --assets DIR if it was recorded with another"), stacklevel=2)
+                f"{_ASSET_WARNING_START}logs recorded before logs carried their asset identity are evaluated with "
+                f"the procedural library of seed {seed} (assumed); pass --assets DIR for a log recorded with "
+                f"another"), stacklevel=2)  # one message for all such logs (the sweep keeps one copy)
         elif ident.get("seed") is None:
             raise EvaluationError(f"{log} was recorded with the user's own asset database (content hash "
                                   f"{ident['content_hash']}), not the procedural library: pass it with --assets DIR")
@@ -289,9 +290,9 @@ def resolve_assets(assets_dir: str | None, session_config: dict, log: str = "the
     return db
 
 
-def _write_json(path: Path, obj) -> None:
+def _write_json(path: Path, obj, indent: int | None = 1) -> None:
     tmp = path.with_name(path.name + f".tmp-{uuid.uuid4().hex}")
-    tmp.write_text(json.dumps(obj, indent=1, sort_keys=True, default=_json_default))
+    tmp.write_text(json.dumps(obj, indent=indent, sort_keys=True, default=_json_default))
     os.replace(tmp, path)
 
 
@@ -438,15 +439,14 @@ def run_unit(spec: UnitSpec) -> dict:
         return {"key": spec.key, "status": "failed", "error": str(e), "warnings": []}
     tmp = final.parent / f".tmp-{spec.key}-{uuid.uuid4().hex[:8]}"
     tmp.mkdir(parents=True)
-    result.updates.to_parquet(tmp / "updates.parquet", index=False)
-    result.objects.to_parquet(tmp / "objects.parquet", index=False)
-    result.nodes.to_parquet(tmp / "nodes.parquet", index=False)
+    for name in UNIT_TABLES:
+        _write_unit_table(getattr(result, name), tmp / f"{name}.arrow")
     _write_sample_frame(Path(spec.out_dir), session)
     info = {"format": RESULTS_FORMAT, "version": RESULTS_VERSION, "key": spec.key,
             "source": session.source or spec.session_id, "session_config": session.config,
             "streams": {k: {**v, "latencies_ns": list(v.get("latencies_ns", []))} for k, v in session.streams.items()},
             "noise": asdict(spec.noise), "eval": asdict(spec.eval), "inputs": inputs, "summary": _clean(result.summary)}
-    _write_json(tmp / "session.json", info)
+    _write_json(tmp / "session.json", info, indent=None)  # compact: the C encoder (indent forces the Python one)
     if spec.foxglove:
         from teleop_sim.evaluate.foxglove import export_session
         fox = Path(spec.out_dir) / "foxglove"
@@ -570,27 +570,63 @@ def load_units(out_dir: str | os.PathLike) -> list[dict]:
     return units
 
 
-def read_results(out_dir: str | os.PathLike) -> dict[str, pd.DataFrame]:
-    """``sessions``, ``updates`` and ``objects`` tables of all finished units of a results dir."""
-    units = load_units(out_dir)
-    if not units:
-        raise EvaluationError(f"no finished evaluation units under {Path(out_dir) / 'units'}")
-    sessions = pd.DataFrame([u["summary"] for u in units])
-    updates = pd.concat([pd.read_parquet(Path(u["dir"]) / "updates.parquet") for u in units], ignore_index=True)
-    objects = pd.concat([pd.read_parquet(Path(u["dir"]) / "objects.parquet") for u in units], ignore_index=True)
+#: Per-unit tables, each an Arrow IPC file ``<name>.arrow`` (uncompressed; pandas metadata kept).
+UNIT_TABLES = ("updates", "objects", "nodes")
+
+
+def _write_unit_table(df: pd.DataFrame, path: Path) -> None:
+    """One unit table as an Arrow IPC file: ~10x cheaper to write and read than a small Parquet file."""
+    import pyarrow as pa
+    import pyarrow.feather as feather
+
+    feather.write_feather(pa.Table.from_pandas(df, preserve_index=False), path, compression="uncompressed")
+
+
+def _unit_tables(units: list[dict]) -> dict:
+    """``updates``, ``objects`` and ``nodes`` of finished units as concatenated Arrow tables.
+
+    Read with pyarrow and concatenated without a pandas round trip per unit (columns unified by
+    name, in order of first appearance, as ``pd.concat`` does; a column missing from a unit is null).
+    """
+    import pyarrow as pa
+    import pyarrow.feather as feather
+
+    def concat(parts):
+        # the first unit's pandas metadata (index=False: no index; nullable dtypes such as Int64) is kept
+        return pa.concat_tables(parts, promote_options="default") if parts else None
+
+    def read(path):
+        return feather.read_table(path, memory_map=False, use_threads=False)
+
+    out = {name: concat([read(Path(u["dir"]) / f"{name}.arrow") for u in units])
+           for name in ("updates", "objects")}
     # nodes are per session (method-independent): one copy per session
     seen, node_parts = set(), []
     for u in units:
         sid = u["summary"].get("session")
-        p = Path(u["dir"]) / "nodes.parquet"
+        p = Path(u["dir"]) / "nodes.arrow"
         if sid not in seen and p.is_file():
-            df = pd.read_parquet(p)
-            if len(df):
+            t = read(p)
+            if t.num_rows:
                 seen.add(sid)
-                node_parts.append(df)
-    nodes = pd.concat(node_parts, ignore_index=True) if node_parts else pd.DataFrame(
-        columns=["session", "scene_id", *NODE_COLUMNS])
-    return {"sessions": sessions, "updates": updates, "objects": objects, "nodes": nodes}
+                node_parts.append(t)
+    out["nodes"] = concat(node_parts)
+    return out
+
+
+def _empty_nodes() -> pd.DataFrame:
+    return pd.DataFrame(columns=["session", "scene_id", *NODE_COLUMNS])
+
+
+def read_results(out_dir: str | os.PathLike) -> dict[str, pd.DataFrame]:
+    """``sessions``, ``updates``, ``objects`` and ``nodes`` tables of all finished units of a results dir."""
+    units = load_units(out_dir)
+    if not units:
+        raise EvaluationError(f"no finished evaluation units under {Path(out_dir) / 'units'}")
+    tables = _unit_tables(units)
+    return {"sessions": pd.DataFrame([u["summary"] for u in units]),
+            "updates": tables["updates"].to_pandas(), "objects": tables["objects"].to_pandas(),
+            "nodes": tables["nodes"].to_pandas() if tables["nodes"] is not None else _empty_nodes()}
 
 
 AGG_COLUMNS = ("compute_s_mean", "compute_s_median", "compute_s_p95", "compute_hz", "update_rate_hz",
@@ -602,16 +638,22 @@ AGG_COLUMNS = ("compute_s_mean", "compute_s_median", "compute_s_p95", "compute_h
 def collect_results(out_dir: str | os.PathLike, failed: dict | None = None,
                     warnings_seen: Sequence[str] = ()) -> dict:
     """Rebuild ``updates/objects/sessions.parquet`` and ``summary.json`` from the unit dirs."""
+    import pyarrow.parquet as pq
+
     out = Path(out_dir)
-    try:
-        tables = read_results(out)
-    except EvaluationError:
-        tables = None
+    units = load_units(out)
+    tables = None
     groups = []
-    if tables is not None:
-        for name, df in tables.items():
+    if units:
+        tables = {"sessions": pd.DataFrame([u["summary"] for u in units]), **_unit_tables(units)}
+        for name, t in tables.items():
             tmp = out / f".{name}.parquet.tmp-{uuid.uuid4().hex[:8]}"
-            df.to_parquet(tmp, index=False)
+            if name == "sessions":
+                t.to_parquet(tmp, index=False)
+            elif t is None:
+                _empty_nodes().to_parquet(tmp, index=False)
+            else:
+                pq.write_table(t, tmp)
             os.replace(tmp, out / f"{name}.parquet")
         s = tables["sessions"]
         keys = ["method", "noise", "pacing", "room_type"]
