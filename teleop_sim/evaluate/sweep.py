@@ -47,6 +47,7 @@ from teleop_sim.evaluate.perception import NODE_COLUMNS
 from teleop_sim.evaluate.playback import EvalConfig, UnitResult, evaluate_session
 from teleop_sim.evaluate.provenance import git_commit, machine_info
 from teleop_sim.evaluate.session import EvaluationError, RecoveredLogWarning, SessionData, load_session
+from teleop_sim.resources import checkpoint_dir as packaged_checkpoint_dir
 
 RESULTS_FORMAT = "teleop-inc3d-results"
 RESULTS_VERSION = 4  # 2: wire_bytes_total, duration_s; 3: perception pairing, nodes; 4: "inputs" fingerprint, unit tables as .arrow
@@ -90,10 +91,11 @@ class UnitSpec:
     eval: EvalConfig
     out_dir: str
     assets_dir: str | None = None
-    checkpoint_dir: str = "checkpoints"
+    checkpoint_dir: str = field(default_factory=lambda: str(packaged_checkpoint_dir()))
     method_factory: Callable | None = None
     foxglove: bool = False
     foxglove_meshes: bool = False
+    write_predictions: bool = False
 
     @property
     def session_id(self) -> str:
@@ -121,12 +123,15 @@ class SweepConfig:
         assets_dir: asset database directory; default: the log's ``assets_dir`` config entry, else
             the procedural library of the seed the log names (``assets`` metadata; see
             :func:`resolve_assets`), from the asset cache.
-        checkpoint_dir: where ``{method}-{category}.pt`` live.
+        checkpoint_dir: where ``{method}-{category}.pt`` live (default: the packaged set,
+            :func:`teleop_sim.resources.checkpoint_dir`).
         workers: 0 = in this process; None = one process per CPU; n = n processes.
         scheduler: Dask scheduler address; overrides ``workers``.
         foxglove: also write a Foxglove MCAP per noise-free (session, method).
         foxglove_meshes: triangle-list models instead of cubes in the Foxglove export.
         method_factory: callable(name, assets=, checkpoint_dir=, category=) -> generator.
+        write_predictions: also write each unit's placements as a predictions file
+            (``units/<key>/predictions.parquet`` and ``OUT/predictions.parquet``; docs/predictions.md).
     """
 
     sources: Sequence[str | os.PathLike | SessionData]
@@ -135,12 +140,13 @@ class SweepConfig:
     noises: Sequence[NoiseConfig] = (NoiseConfig(),)
     eval: EvalConfig = field(default_factory=EvalConfig)
     assets_dir: str | os.PathLike | None = None
-    checkpoint_dir: str | os.PathLike = "checkpoints"
+    checkpoint_dir: str | os.PathLike = field(default_factory=lambda: str(packaged_checkpoint_dir()))
     workers: int | None = None
     scheduler: str | None = None
     foxglove: bool = False
     foxglove_meshes: bool = False
     method_factory: Callable | None = None
+    write_predictions: bool = False
 
     def __post_init__(self):
         if not self.sources:
@@ -160,7 +166,8 @@ class SweepConfig:
                     out.append(UnitSpec(src, m, nz, self.eval, str(self.out_dir),
                                         None if self.assets_dir is None else str(self.assets_dir),
                                         str(self.checkpoint_dir), self.method_factory,
-                                        self.foxglove and nz.label == "none", self.foxglove_meshes))
+                                        self.foxglove and nz.label == "none", self.foxglove_meshes,
+                                        self.write_predictions))
         keys = [u.key for u in out]
         dup = sorted({k for k in keys if keys.count(k) > 1})
         if dup:
@@ -348,6 +355,8 @@ def unit_inputs(spec: UnitSpec, session: SessionData, assets: AssetDatabase, che
                 "category": loaded_as, "fallback": loaded_as != session.room_type}
     inputs = {"log": log, "assets": assets.content_hash(), "checkpoint": ckpt, "method": spec.method,
               "noise": asdict(spec.noise), "eval": asdict(spec.eval)}
+    if getattr(spec, "write_predictions", False):  # a unit computed without its predictions file is redone
+        inputs["predictions"] = True
     return json.loads(json.dumps(inputs, sort_keys=True, default=_json_default))  # as stored
 
 
@@ -425,6 +434,9 @@ def run_unit(spec: UnitSpec) -> dict:
         except Exception as e:  # noqa: BLE001 - a missing or bad checkpoint fails this unit only
             raise EvaluationError(f"cannot build method {spec.method!r} for {session.room_type}: "
                                   f"{type(e).__name__}: {e}") from e
+        if spec.write_predictions:
+            from teleop_sim.evaluate.predictions import PredictionRecorder
+            generator = PredictionRecorder(generator)
         ev = spec.eval
         if spec.foxglove and not ev.keep_trace:
             ev = EvalConfig(**{**asdict(ev), "keep_trace": True})
@@ -435,17 +447,42 @@ def run_unit(spec: UnitSpec) -> dict:
         except Exception as e:  # noqa: BLE001 - a method failing on one log fails that unit, not the sweep
             raise EvaluationError(f"method {spec.method!r} failed on {spec.session_id}: "
                                   f"{type(e).__name__}: {e}") from e
+        predictions = None
+        if spec.write_predictions:
+            from teleop_sim.evaluate.predictions import predictions_table, unit_metadata
+            predictions = (predictions_table(generator.calls, result.updates, spec.session_id, spec.method,
+                                             spec.noise.label, spec.eval.pacing),
+                           [unit_metadata(spec.session_id, spec.method, spec.noise, spec.eval)])
     except EvaluationError as e:
         return {"key": spec.key, "status": "failed", "error": str(e), "warnings": []}
+    return write_unit(spec, session, result, assets, warns, predictions=predictions, inputs=inputs, notes=notes)
+
+
+def write_unit(spec: UnitSpec, session: SessionData, result: UnitResult, assets: AssetDatabase,
+               warns: list[str], extra_info: dict | None = None, predictions=None, inputs: dict | None = None,
+               notes: Sequence[str] = ()) -> dict:
+    """Write one evaluated unit atomically into ``spec.unit_dir()`` (also used by ``teleop-sim score``).
+
+    Args:
+        extra_info: more keys for ``session.json`` (``score`` names its predictions file).
+        predictions: ``(table, unit metadata)`` written as ``predictions.parquet``, or None.
+        inputs: the unit's input fingerprint (:func:`unit_inputs`), stored for resumed sweeps.
+        notes: why the unit was recomputed (returned with the status).
+    """
+    final = spec.unit_dir()
     tmp = final.parent / f".tmp-{spec.key}-{uuid.uuid4().hex[:8]}"
     tmp.mkdir(parents=True)
+    if predictions is not None:
+        from teleop_sim.evaluate.predictions import write_predictions
+        write_predictions(predictions[0], tmp / "predictions.parquet", predictions[1])
     for name in UNIT_TABLES:
         _write_unit_table(getattr(result, name), tmp / f"{name}.arrow")
     _write_sample_frame(Path(spec.out_dir), session)
     info = {"format": RESULTS_FORMAT, "version": RESULTS_VERSION, "key": spec.key,
             "source": session.source or spec.session_id, "session_config": session.config,
             "streams": {k: {**v, "latencies_ns": list(v.get("latencies_ns", []))} for k, v in session.streams.items()},
-            "noise": asdict(spec.noise), "eval": asdict(spec.eval), "inputs": inputs, "summary": _clean(result.summary)}
+            "noise": asdict(spec.noise), "eval": asdict(spec.eval), "summary": _clean(result.summary),
+            **({"inputs": inputs} if inputs is not None else {}), **(extra_info or {})}
     _write_json(tmp / "session.json", info, indent=None)  # compact: the C encoder (indent forces the Python one)
     if spec.foxglove:
         from teleop_sim.evaluate.foxglove import export_session
@@ -464,7 +501,7 @@ def run_unit(spec: UnitSpec) -> dict:
         os.rename(tmp, final)
     except OSError:  # another worker finished the same unit first
         shutil.rmtree(tmp, ignore_errors=True)
-    return {"key": spec.key, "status": "computed", "error": None, "warnings": warns, "notes": notes}
+    return {"key": spec.key, "status": "computed", "error": None, "warnings": warns, "notes": list(notes)}
 
 
 def _write_sample_frame(out_dir: Path, session: SessionData) -> None:
@@ -671,6 +708,7 @@ def collect_results(out_dir: str | os.PathLike, failed: dict | None = None,
             prev = json.loads((out / "summary.json").read_text())
         except ValueError:
             prev = {}
+    _collect_predictions(out)
     summary = {"format": RESULTS_FORMAT, "version": RESULTS_VERSION,
                "units": 0 if tables is None else int(len(tables["sessions"])),
                "groups": groups, "failed": {**prev.get("failed", {}), **(failed or {})},
@@ -681,3 +719,17 @@ def collect_results(out_dir: str | os.PathLike, failed: dict | None = None,
             del summary["failed"][k]
     _write_json(out / "summary.json", summary)
     return summary
+
+
+def _collect_predictions(out: Path) -> None:
+    """``OUT/predictions.parquet``: the predictions of every finished unit that wrote some."""
+    files = sorted(Path(out, "units").glob("*/predictions.parquet"))
+    if not files:
+        return
+    from teleop_sim.evaluate.predictions import read_predictions, write_predictions
+    tables, units = [], []
+    for f in files:
+        df, meta = read_predictions(f)
+        tables.append(df)
+        units += meta
+    write_predictions(pd.concat(tables, ignore_index=True), out / "predictions.parquet", units)
