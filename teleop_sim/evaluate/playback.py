@@ -302,15 +302,22 @@ def evaluate_session(session: SessionData, generator, method: str, assets: Asset
     ident = {"session": session.session_id, "scene_id": gt.scene_id, "room_type": session.room_type,
              "link": session.link, "method": method, "noise_kind": noise.kind, "noise_rate": float(noise.rate),
              "noise": noise.label, "pacing": config.pacing}
-    updates, objects = _frame(ident, rows), _frame(ident, obj_rows)
-    if len(objects):
+    updates = _frame(ident, rows)
+    if obj_rows:
+        objects = _frame(ident, obj_rows)
         objects["node_id"] = objects["node_id"].astype("Int64")  # None for a missed object
+    else:  # no ground truth: the columns, no rows
+        objects = _empty_objects()
+        for k, v in reversed(list(ident.items())):
+            objects.insert(0, k, v)
     nodes = node_table(session, pairing)
     for k in ("scene_id", "session"):
         nodes.insert(0, k, ident[k])
     summary = dict(ident)
     summary.update(_session_summary(updates, objects, session, noisy, len(missing_ids), config))
     summary.update(perception_summary(session, nodes, pairing))
+    summary.update(accuracy="absent" if session.ground_truth_note else "measured",
+                   accuracy_note=session.ground_truth_note, wire_bytes_source=session.wire_bytes_source)
     return UnitResult(updates, objects, summary, trace, nodes)
 
 
@@ -322,6 +329,19 @@ def _frame(ident: dict, rows: list[dict]) -> pd.DataFrame:
     for k in (rows[0] if rows else ()):
         cols[k] = [r[k] for r in rows]
     return pd.DataFrame(cols)
+
+
+_BOX_KEYS = ("cx", "cy", "cz", "sx", "sy", "sz", "yaw")
+
+
+def _empty_objects() -> pd.DataFrame:
+    """``objects`` of a session without ground truth: the columns, no rows."""
+    cols = {"object_id": "int64", "node_id": "Int64", "gt_cls": object, "coarse": object, "gt_asset": object,
+            "missing": bool, "perceived": bool, "received": bool, "removed_by_noise": bool,
+            **{f"gt_{k}": "float64" for k in _BOX_KEYS}, "pred_cls": object, "pred_asset": object,
+            "e_pos_cm": "float64", "e_size_cm": "float64", "e_ang_deg": "float64",
+            **{f"pred_{k}": "float64" for k in _BOX_KEYS}, "cd": "float64", "fscore": "float64", "same_asset": bool}
+    return pd.DataFrame({c: pd.Series(dtype=t) for c, t in cols.items()})
 
 
 def _session_summary(updates: pd.DataFrame, objects: pd.DataFrame, session: SessionData, noisy, n_missing,
