@@ -296,6 +296,8 @@ def record_session(scene: Scene, path: str | Path, config: SessionConfig | None 
         "versions": json.dumps(_versions(), sort_keys=True),
         "perception": json.dumps(_perception_metadata(config, perceived), sort_keys=True),
     }
+    if assets is not None:  # the evaluator rebuilds or checks the library by this identity
+        metadata["assets"] = json.dumps(assets.identity(), sort_keys=True)
     with SessionWriter(path, chunk_size=config.chunk_size) as w:
         w.write_metadata(metadata)
         w.write(topics.GROUND_TRUTH, encode_scene(scene), start, start)

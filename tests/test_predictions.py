@@ -64,6 +64,7 @@ def test_score_of_builtin_predictions_gives_the_same_results_files(recorded, tmp
     assert list(ua) == list(ub) and len(ua) == 6
     for k in ua:
         assert ub[k].pop("predictions") == str(pred)
+        assert ua[k].pop("inputs")["method"] == k.split("__")[1]  # evaluated units fingerprint their inputs
         assert ua[k] == ub[k]
     assert not (sc / "predictions.parquet").exists()
     # scoring again resumes: nothing recomputed
