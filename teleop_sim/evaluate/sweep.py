@@ -3,9 +3,9 @@
 On disk (``OUT`` is the results directory)::
 
     OUT/units/<session>__<method>__<noise>__<pacing>/
-        updates.parquet   one row per played update
-        objects.parquet   one row per ground-truth object (final scene)
-        nodes.parquet     one row per node the robot emitted (rendered sessions; perception errors)
+        updates.arrow     one row per played update (Arrow IPC file; pandas: pd.read_feather)
+        objects.arrow     one row per ground-truth object (final scene)
+        nodes.arrow       one row per node the robot emitted (rendered sessions; perception errors)
         session.json      the session row, plus the unit's spec
     OUT/sample_frames/<session>/{colour,depth}.png   a rendered session's sample camera frame
     OUT/updates.parquet, OUT/objects.parquet, OUT/nodes.parquet, OUT/sessions.parquet   all units concatenated
@@ -36,6 +36,7 @@ message naming itself and the path. An unreachable scheduler raises
 from __future__ import annotations
 
 import concurrent.futures as cf
+import hashlib
 import json
 import math
 import os
@@ -61,27 +62,35 @@ from teleop_sim.evaluate.workers import (DEFAULT_SCHEDULER_TIMEOUT_S, connect_da
 from teleop_sim.resources import checkpoint_dir as packaged_checkpoint_dir
 
 RESULTS_FORMAT = "teleop-inc3d-results"
-RESULTS_VERSION = 3  # 2: session rows carry wire_bytes_total and duration_s; 3: perception pairing, nodes.parquet
+RESULTS_VERSION = 4  # 2: wire_bytes_total, duration_s; 3: perception pairing, nodes; 4: "inputs" fingerprint, unit tables as .arrow
 
 
 def default_method_factory(name: str, *, assets: AssetDatabase, checkpoint_dir: str, category: str):
     """Build a generator through :func:`inc3d.methods.make_method`.
 
     A trained method uses ``{name}-{category}.pt``; when that checkpoint is absent and
-    ``{name}-all.pt`` exists, the all-categories model is used instead. A name that is not
-    built in is a plug-in (``module:factory`` or an ``inc3d.methods`` entry point), built by
+    ``{name}-all.pt`` exists, the all-categories model is used instead (the generator's
+    ``checkpoint`` attribute, and the unit's ``session.json``, say so). The checkpoint's stored
+    method and category must match (:func:`inc3d.train.checkpoint.load_checkpoint`). A name that
+    is not built in is a plug-in (``module:factory`` or an ``inc3d.methods`` entry point), built by
     :func:`inc3d.methods.plugins.build_plugin`.
     """
-    from inc3d.methods import METHODS, checkpoint_path, make_method
+    from inc3d.methods import METHODS, make_method
 
     if name not in METHODS:
         from inc3d.methods.plugins import build_plugin
         return build_plugin(name, assets=assets, checkpoint_dir=checkpoint_dir, category=category)
-    if METHODS[name].trainable and category != "all" \
-            and not checkpoint_path(checkpoint_dir, name, category).is_file() \
-            and checkpoint_path(checkpoint_dir, name, "all").is_file():
-        category = "all"  # one model for all categories when no per-category checkpoint exists
     return make_method(name, checkpoint_dir=checkpoint_dir, category=category, assets=assets)
+
+
+def method_checkpoint(name: str, checkpoint_dir: str, category: str) -> Path | None:
+    """The checkpoint file the default factory loads for a method and category (None: untrained method)."""
+    from inc3d.methods import METHODS
+    from inc3d.methods.incremental3d import resolve_checkpoint
+
+    if name not in METHODS or not METHODS[name].trainable:
+        return None
+    return resolve_checkpoint(checkpoint_dir, name, category)[0]
 
 
 @dataclass
@@ -124,7 +133,8 @@ class SweepConfig:
         noises: noise settings; each unit gets one.
         eval: playback settings.
         assets_dir: asset database directory; default: the log's ``assets_dir`` config entry, else
-            the procedural library rebuilt from the log's ``asset_seed`` (default 0).
+            the procedural library of the seed the log names (``assets`` metadata; see
+            :func:`resolve_assets`), from the asset cache.
         checkpoint_dir: where ``{method}-{category}.pt`` live (default: the packaged set,
             :func:`teleop_sim.resources.checkpoint_dir`).
         workers: 0 = in this process; None = one process per CPU; n = n processes.
@@ -191,7 +201,8 @@ def _absolute(path: str | os.PathLike) -> str:
 
 @dataclass
 class SweepResult:
-    """What a sweep did: unit keys computed, skipped (already done) and failed (key -> error)."""
+    """What a sweep did: unit keys computed, skipped (already done with the same inputs) and failed
+    (key -> error); ``warnings``: damaged logs, assumed asset libraries, and recomputed stale units."""
 
     out_dir: Path
     computed: list[str]
@@ -210,36 +221,109 @@ def _session_for(spec: UnitSpec) -> tuple[SessionData, list[str]]:
         return spec.source, []
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
-        if spec.source not in _SESSIONS:
+        try:
+            st = os.stat(spec.source)
+            key = f"{spec.source}:{st.st_mtime_ns}:{st.st_size}"  # a rewritten log is read again
+        except OSError:
+            key = spec.source  # load_session says what is wrong
+        if key not in _SESSIONS:
             _SESSIONS.clear()  # keep one log in memory per worker
-            _SESSIONS[spec.source] = load_session(spec.source)
-    return _SESSIONS[spec.source], [str(w.message) for w in caught]
+            _SESSIONS[key] = load_session(spec.source)
+    return _SESSIONS[key], [str(w.message) for w in caught]
 
 
-def resolve_assets(assets_dir: str | None, session_config: dict) -> AssetDatabase:
-    """The asset database for a unit (see :class:`SweepConfig`); cached per process."""
-    where = assets_dir or session_config.get("assets_dir")
-    if where and Path(where, "index.json").is_file():
-        key = str(Path(where).resolve())
-        if key not in _ASSETS:
-            db = AssetDatabase.load(where)
-            for rec in db.records:  # preload: mesh file reads must not count as compute time
-                db.mesh(rec.asset_id)
-            _ASSETS[key] = db
-        return _ASSETS[key]
-    if assets_dir:
-        raise EvaluationError(f"no asset database at {assets_dir} (expected {Path(assets_dir, 'index.json')})")
-    seed = int(session_config.get("asset_seed", 0))
-    key = f"procedural:{seed}"
+class AssetIdentityWarning(UserWarning):
+    """A log that does not name its asset library: the evaluator says what it assumes."""
+
+
+class StaleUnitWarning(UserWarning):
+    """A finished unit whose inputs changed since it was computed; it is recomputed."""
+
+
+_ASSET_WARNING_START = "asset library not named: "
+
+
+def asset_identity(session_config: dict, log: str = "the log") -> dict | None:
+    """The asset identity a log's metadata records (``assets``: ``{"content_hash", "seed", ...}``),
+    or None for logs recorded before it existed.
+
+    Raises:
+        EvaluationError: the entry is there but not a JSON object with a string ``content_hash``.
+    """
+    raw = session_config.get("assets")
+    if raw is None:
+        return None
+    if isinstance(raw, str):
+        try:
+            raw = json.loads(raw)
+        except ValueError:
+            raw = None
+    if not isinstance(raw, dict) or not isinstance(raw.get("content_hash"), str) \
+            or not (raw.get("seed") is None or (isinstance(raw.get("seed"), int) and not isinstance(raw.get("seed"), bool))):
+        raise EvaluationError(f"{log}: metadata 'assets' must be a JSON object with a string content_hash and an "
+                              f"integer or null seed, got {session_config.get('assets')!r}")
+    return raw
+
+
+def _load_dir(where: str) -> AssetDatabase:
+    """A database directory, loaded once per process (again when its index.json changes)."""
+    index = Path(where, "index.json")
+    st = index.stat()
+    key = f"dir:{Path(where).resolve()}:{st.st_mtime_ns}:{st.st_size}"
     if key not in _ASSETS:
-        from teleop_sim.world.asset_library import build_asset_database
-        _ASSETS[key] = build_asset_database(seed=seed)
+        db = AssetDatabase.load(where)
+        for rec in db.records:  # preload: mesh file reads must not count as compute time
+            db.mesh(rec.asset_id)
+        _ASSETS[key] = db
     return _ASSETS[key]
 
 
-def _write_json(path: Path, obj) -> None:
+def resolve_assets(assets_dir: str | None, session_config: dict, log: str = "the log") -> AssetDatabase:
+    """The asset database of a unit; loaded or built once per process (and per machine: the cache).
+
+    - ``assets_dir`` (``--assets DIR``), else the log's ``assets_dir`` config entry: that directory.
+    - Else the procedural library of the seed (and ``per_class``) the log's ``assets`` metadata
+      names, from :func:`teleop_sim.world.asset_cache.cached_asset_database`. A log recorded with
+      the user's own database (seed null) needs ``--assets DIR``.
+    - A log without ``assets`` metadata (recorded before logs carried it): the procedural library
+      of its ``asset_seed`` config entry, else seed 0, the only library those versions recorded
+      with by default, with an :class:`AssetIdentityWarning` saying so.
+
+    A log that names its library is only evaluated with a database of the same content hash
+    (:meth:`inc3d.assets.AssetDatabase.content_hash`): anything else is refused with an
+    :class:`EvaluationError` naming both hashes and where the database came from.
+    """
+    ident = asset_identity(session_config, log)
+    where = assets_dir or session_config.get("assets_dir")
+    if where and Path(where, "index.json").is_file():
+        db, what = _load_dir(str(where)), f"the asset database at {where}"
+    elif assets_dir:
+        raise EvaluationError(f"no asset database at {assets_dir} (expected {Path(assets_dir, 'index.json')})")
+    else:
+        from teleop_sim.world.asset_cache import cache_dir, cached_asset_database
+        if ident is None:
+            seed, per_class = int(session_config.get("asset_seed", 0)), None
+            warnings.warn(AssetIdentityWarning(
+                f"{_ASSET_WARNING_START}logs recorded before logs carried their asset identity are evaluated with "
+                f"the procedural library of seed {seed} (assumed); pass --assets DIR for a log recorded with "
+                f"another"), stacklevel=2)  # one message for all such logs (the sweep keeps one copy)
+        elif ident.get("seed") is None:
+            raise EvaluationError(f"{log} was recorded with the user's own asset database (content hash "
+                                  f"{ident['content_hash']}), not the procedural library: pass it with --assets DIR")
+        else:
+            seed, per_class = int(ident["seed"]), ident.get("per_class")
+        db, _ = cached_asset_database(seed, per_class)
+        what = f"the procedural library of seed {seed} (asset cache under {cache_dir()})"
+    if ident is not None and db.content_hash() != ident["content_hash"]:
+        raise EvaluationError(f"{log} was recorded with the asset library of content hash {ident['content_hash']}, "
+                              f"but {what} has content hash {db.content_hash()}: evaluate with the database "
+                              f"the session was recorded with (--assets DIR)")
+    return db
+
+
+def _write_json(path: Path, obj, indent: int | None = 1) -> None:
     tmp = path.with_name(path.name + f".tmp-{uuid.uuid4().hex}")
-    tmp.write_text(json.dumps(obj, indent=1, sort_keys=True, default=_json_default))
+    tmp.write_text(json.dumps(obj, indent=indent, sort_keys=True, default=_json_default))
     os.replace(tmp, path)
 
 
@@ -259,33 +343,117 @@ def _clean(d: dict) -> dict:
     return {k: (None if isinstance(v, float) and not math.isfinite(v) else v) for k, v in d.items()}
 
 
-def unit_done(unit_dir: Path) -> bool:
-    """A unit is done when its ``session.json`` exists and has this build's results version."""
+_DIGESTS: dict[tuple, str] = {}
+
+
+def file_digest(path: str | os.PathLike) -> str:
+    """SHA-256 hex of a file's bytes; computed once per process per (path, mtime, size)."""
+    p = Path(path)
+    st = p.stat()
+    key = (str(p.resolve()), st.st_mtime_ns, st.st_size)
+    if key not in _DIGESTS:
+        h = hashlib.sha256()
+        with open(p, "rb") as fh:
+            for block in iter(lambda: fh.read(1 << 20), b""):
+                h.update(block)
+        _DIGESTS[key] = h.hexdigest()
+    return _DIGESTS[key]
+
+
+def unit_inputs(spec: UnitSpec, session: SessionData, assets: AssetDatabase, checkpoint: Path | None) -> dict:
+    """The fingerprint of every input of a unit (stored as ``inputs`` in its ``session.json``).
+
+    ``log``: the log file's name and SHA-256 (a ready :class:`SessionData` has no file: its id only);
+    ``assets``: the content hash of the database used; ``checkpoint``: the file's name, SHA-256 and
+    the category it was loaded as (``fallback`` when ``{method}-all.pt`` stood in), None for an
+    untrained method or a custom factory; ``method``, ``noise``, ``eval``: the unit's settings.
+    """
+    if isinstance(spec.source, SessionData):
+        log = {"session_id": spec.source.session_id, "sha256": None}
+    else:
+        log = {"name": Path(spec.source).name, "sha256": file_digest(spec.source)}
+    ckpt = None
+    if checkpoint is not None:
+        loaded_as = checkpoint.stem[len(spec.method) + 1:]
+        ckpt = {"name": checkpoint.name, "sha256": file_digest(checkpoint) if checkpoint.is_file() else "missing",
+                "category": loaded_as, "fallback": loaded_as != session.room_type}
+    inputs = {"log": log, "assets": assets.content_hash(), "checkpoint": ckpt, "method": spec.method,
+              "noise": asdict(spec.noise), "eval": asdict(spec.eval)}
+    if getattr(spec, "write_predictions", False):  # a unit computed without its predictions file is redone
+        inputs["predictions"] = True
+    return json.loads(json.dumps(inputs, sort_keys=True, default=_json_default))  # as stored
+
+
+def _read_info(unit_dir: Path) -> dict | None:
+    """A finished unit's ``session.json`` of this results version, else None."""
     try:
-        return json.loads((Path(unit_dir) / "session.json").read_text()).get("version") == RESULTS_VERSION
+        info = json.loads((Path(unit_dir) / "session.json").read_text())
     except (OSError, ValueError):
+        return None
+    return info if isinstance(info, dict) and info.get("version") == RESULTS_VERSION else None
+
+
+def changed_inputs(unit_dir: Path, inputs: dict) -> list[str] | None:
+    """Which inputs of a finished unit differ from ``inputs`` (empty: none); None when not finished."""
+    info = _read_info(unit_dir)
+    if info is None:
+        return None
+    stored = info.get("inputs") if isinstance(info.get("inputs"), dict) else {}
+    return [k for k in inputs if stored.get(k) != inputs[k]]
+
+
+def unit_done(unit_dir: Path, inputs: dict | None = None) -> bool:
+    """A unit is done when its ``session.json`` exists with this build's results version and, when
+    ``inputs`` is given (:func:`unit_inputs`), was computed from exactly those inputs."""
+    changed = changed_inputs(unit_dir, inputs or {})
+    return changed is not None and not changed
+
+
+def _unit_context(spec: UnitSpec):
+    """(session, warnings, assets, inputs) of a unit; raises EvaluationError when unusable."""
+    session, warns = _session_for(spec)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        assets = resolve_assets(spec.assets_dir, session.config, log=f"log {session.source or spec.session_id}")
+    warns = warns + [str(w.message) for w in caught]
+    checkpoint = None if spec.method_factory is not None else \
+        method_checkpoint(spec.method, spec.checkpoint_dir, session.room_type)
+    return session, warns, assets, unit_inputs(spec, session, assets, checkpoint)
+
+
+def unit_is_current(spec: UnitSpec) -> bool:
+    """Whether a unit is finished and was computed from exactly its present inputs."""
+    if _read_info(spec.unit_dir()) is None:
         return False
+    try:
+        inputs = _unit_context(spec)[3]
+    except Exception:  # noqa: BLE001 - an unusable log, database or path: run_unit reports it
+        return False
+    return unit_done(spec.unit_dir(), inputs)
 
 
 def run_unit(spec: UnitSpec) -> dict:
-    """Evaluate one unit and write it atomically; skip it when already done.
+    """Evaluate one unit and write it atomically; skip it when done with the same inputs.
+
+    A finished unit whose inputs changed since it was computed (log, assets, checkpoint, method,
+    noise or evaluation settings: :func:`unit_inputs`) is recomputed, and a warning names what changed.
 
     Returns:
-        ``{"key", "status": "computed" | "skipped" | "failed", "error", "warnings"}``.
+        ``{"key", "status": "computed" | "skipped" | "failed", "error", "warnings", "notes"}``
+        (``warnings``: damaged log, assumed asset library; ``notes``: why a unit was recomputed).
     """
     final = spec.unit_dir()
-    if unit_done(final):
-        return {"key": spec.key, "status": "skipped", "error": None, "warnings": []}
-    if final.exists():  # written by another results version: recompute
-        shutil.rmtree(final, ignore_errors=True)
     try:
         problems = unit_path_problems(None if isinstance(spec.source, SessionData) else spec.source,
                                       spec.out_dir, spec.assets_dir,
                                       spec.checkpoint_dir if _loads_checkpoints(spec) else None)
         if problems:
             raise EvaluationError("; ".join(problems))
-        session, warns = _session_for(spec)
-        assets = resolve_assets(spec.assets_dir, session.config)
+        session, warns, assets, inputs = _unit_context(spec)
+        changed = changed_inputs(final, inputs)
+        if changed == []:
+            return {"key": spec.key, "status": "skipped", "error": None, "warnings": []}
+        notes = [f"unit {spec.key} recomputed: its {', '.join(changed)} changed since it was computed"] if changed else []
         factory = spec.method_factory or default_method_factory
         try:
             generator = factory(spec.method, assets=assets, checkpoint_dir=spec.checkpoint_dir,
@@ -316,7 +484,7 @@ def run_unit(spec: UnitSpec) -> dict:
                            [unit_metadata(spec.session_id, spec.method, spec.noise, spec.eval)])
     except EvaluationError as e:
         return {"key": spec.key, "status": "failed", "error": str(e), "warnings": []}
-    return write_unit(spec, session, result, assets, warns, predictions=predictions)
+    return write_unit(spec, session, result, assets, warns, predictions=predictions, inputs=inputs, notes=notes)
 
 
 def _loads_checkpoints(spec: UnitSpec) -> bool:
@@ -329,12 +497,15 @@ def _loads_checkpoints(spec: UnitSpec) -> bool:
 
 
 def write_unit(spec: UnitSpec, session: SessionData, result: UnitResult, assets: AssetDatabase,
-               warns: list[str], extra_info: dict | None = None, predictions=None) -> dict:
+               warns: list[str], extra_info: dict | None = None, predictions=None, inputs: dict | None = None,
+               notes: Sequence[str] = ()) -> dict:
     """Write one evaluated unit atomically into ``spec.unit_dir()`` (also used by ``teleop-sim score``).
 
     Args:
         extra_info: more keys for ``session.json`` (``score`` names its predictions file).
         predictions: ``(table, unit metadata)`` written as ``predictions.parquet``, or None.
+        inputs: the unit's input fingerprint (:func:`unit_inputs`), stored for resumed sweeps.
+        notes: why the unit was recomputed (returned with the status).
     """
     final = spec.unit_dir()
     tmp = final.parent / f".tmp-{spec.key}-{uuid.uuid4().hex[:8]}"
@@ -342,27 +513,33 @@ def write_unit(spec: UnitSpec, session: SessionData, result: UnitResult, assets:
     if predictions is not None:
         from teleop_sim.evaluate.predictions import write_predictions
         write_predictions(predictions[0], tmp / "predictions.parquet", predictions[1])
-    result.updates.to_parquet(tmp / "updates.parquet", index=False)
-    result.objects.to_parquet(tmp / "objects.parquet", index=False)
-    result.nodes.to_parquet(tmp / "nodes.parquet", index=False)
+    for name in UNIT_TABLES:
+        _write_unit_table(getattr(result, name), tmp / f"{name}.arrow")
     _write_sample_frame(Path(spec.out_dir), session)
     info = {"format": RESULTS_FORMAT, "version": RESULTS_VERSION, "key": spec.key,
             "source": session.source or spec.session_id, "session_config": session.config,
             "streams": {k: {**v, "latencies_ns": list(v.get("latencies_ns", []))} for k, v in session.streams.items()},
             "noise": asdict(spec.noise), "eval": asdict(spec.eval), "summary": _clean(result.summary),
-            **(extra_info or {})}
-    _write_json(tmp / "session.json", info)
+            **({"inputs": inputs} if inputs is not None else {}), **(extra_info or {})}
+    _write_json(tmp / "session.json", info, indent=None)  # compact: the C encoder (indent forces the Python one)
     if spec.foxglove:
         from teleop_sim.evaluate.foxglove import export_session
         fox = Path(spec.out_dir) / "foxglove"
         fox.mkdir(parents=True, exist_ok=True)
         export_session(fox / f"{spec.session_id}__{spec.method}.mcap", session, {spec.method: result.trace},
                        assets, meshes=spec.foxglove_meshes)
+    if final.exists():  # stale (other inputs or results version): replaced only now that the new one is complete
+        old = final.parent / f".tmp-{spec.key}-old-{uuid.uuid4().hex[:8]}"
+        try:
+            os.rename(final, old)
+            shutil.rmtree(old, ignore_errors=True)
+        except OSError:
+            pass
     try:
         os.rename(tmp, final)
     except OSError:  # another worker finished the same unit first
         shutil.rmtree(tmp, ignore_errors=True)
-    return {"key": spec.key, "status": "computed", "error": None, "warnings": warns}
+    return {"key": spec.key, "status": "computed", "error": None, "warnings": warns, "notes": list(notes)}
 
 
 def _write_sample_frame(out_dir: Path, session: SessionData) -> None:
@@ -397,10 +574,10 @@ def run_sweep(config: SweepConfig, client=None, progress: Callable[[dict], None]
     for stale in (out / "units").glob(".tmp-*"):  # left by an interrupted run
         shutil.rmtree(stale, ignore_errors=True)
     units = config.units()
-    todo = [u for u in units if not unit_done(u.unit_dir())]
-    todo_keys = {u.key for u in todo}
+    current = [unit_is_current(u) for u in units]  # finished with the same inputs: skipped
+    todo = [u for u, c in zip(units, current) if not c]
     statuses = [{"key": u.key, "status": "skipped", "error": None, "warnings": []}
-                for u in units if u.key not in todo_keys]
+                for u, c in zip(units, current) if c]
     def done(st):
         statuses.append(st)
         if progress:
@@ -424,11 +601,15 @@ def run_sweep(config: SweepConfig, client=None, progress: Callable[[dict], None]
             if w not in seen:
                 seen.add(w)
                 warns.append(w)
-                warnings.warn(RecoveredLogWarning(w), stacklevel=2)
+                category = AssetIdentityWarning if w.startswith(_ASSET_WARNING_START) else RecoveredLogWarning
+                warnings.warn(category(w), stacklevel=2)
+    notes = [n for st in statuses for n in st.get("notes", [])]
+    for n in notes:
+        warnings.warn(StaleUnitWarning(n), stacklevel=2)
     failed = {s["key"]: s["error"] for s in statuses if s["status"] == "failed"}
     collect_results(out, failed=failed, warnings_seen=warns)
     return SweepResult(out, [s["key"] for s in statuses if s["status"] == "computed"],
-                       [s["key"] for s in statuses if s["status"] == "skipped"], failed, warns)
+                       [s["key"] for s in statuses if s["status"] == "skipped"], failed, warns + notes)
 
 
 def _run_dask(todo, client, scheduler, done, timeout_s: float = DEFAULT_SCHEDULER_TIMEOUT_S):
@@ -468,27 +649,63 @@ def load_units(out_dir: str | os.PathLike) -> list[dict]:
     return units
 
 
-def read_results(out_dir: str | os.PathLike) -> dict[str, pd.DataFrame]:
-    """``sessions``, ``updates`` and ``objects`` tables of all finished units of a results dir."""
-    units = load_units(out_dir)
-    if not units:
-        raise EvaluationError(f"no finished evaluation units under {Path(out_dir) / 'units'}")
-    sessions = pd.DataFrame([u["summary"] for u in units])
-    updates = pd.concat([pd.read_parquet(Path(u["dir"]) / "updates.parquet") for u in units], ignore_index=True)
-    objects = pd.concat([pd.read_parquet(Path(u["dir"]) / "objects.parquet") for u in units], ignore_index=True)
+#: Per-unit tables, each an Arrow IPC file ``<name>.arrow`` (uncompressed; pandas metadata kept).
+UNIT_TABLES = ("updates", "objects", "nodes")
+
+
+def _write_unit_table(df: pd.DataFrame, path: Path) -> None:
+    """One unit table as an Arrow IPC file: ~10x cheaper to write and read than a small Parquet file."""
+    import pyarrow as pa
+    import pyarrow.feather as feather
+
+    feather.write_feather(pa.Table.from_pandas(df, preserve_index=False), path, compression="uncompressed")
+
+
+def _unit_tables(units: list[dict]) -> dict:
+    """``updates``, ``objects`` and ``nodes`` of finished units as concatenated Arrow tables.
+
+    Read with pyarrow and concatenated without a pandas round trip per unit (columns unified by
+    name, in order of first appearance, as ``pd.concat`` does; a column missing from a unit is null).
+    """
+    import pyarrow as pa
+    import pyarrow.feather as feather
+
+    def concat(parts):
+        # the first unit's pandas metadata (index=False: no index; nullable dtypes such as Int64) is kept
+        return pa.concat_tables(parts, promote_options="default") if parts else None
+
+    def read(path):
+        return feather.read_table(path, memory_map=False, use_threads=False)
+
+    out = {name: concat([read(Path(u["dir"]) / f"{name}.arrow") for u in units])
+           for name in ("updates", "objects")}
     # nodes are per session (method-independent): one copy per session
     seen, node_parts = set(), []
     for u in units:
         sid = u["summary"].get("session")
-        p = Path(u["dir"]) / "nodes.parquet"
+        p = Path(u["dir"]) / "nodes.arrow"
         if sid not in seen and p.is_file():
-            df = pd.read_parquet(p)
-            if len(df):
+            t = read(p)
+            if t.num_rows:
                 seen.add(sid)
-                node_parts.append(df)
-    nodes = pd.concat(node_parts, ignore_index=True) if node_parts else pd.DataFrame(
-        columns=["session", "scene_id", *NODE_COLUMNS])
-    return {"sessions": sessions, "updates": updates, "objects": objects, "nodes": nodes}
+                node_parts.append(t)
+    out["nodes"] = concat(node_parts)
+    return out
+
+
+def _empty_nodes() -> pd.DataFrame:
+    return pd.DataFrame(columns=["session", "scene_id", *NODE_COLUMNS])
+
+
+def read_results(out_dir: str | os.PathLike) -> dict[str, pd.DataFrame]:
+    """``sessions``, ``updates``, ``objects`` and ``nodes`` tables of all finished units of a results dir."""
+    units = load_units(out_dir)
+    if not units:
+        raise EvaluationError(f"no finished evaluation units under {Path(out_dir) / 'units'}")
+    tables = _unit_tables(units)
+    return {"sessions": pd.DataFrame([u["summary"] for u in units]),
+            "updates": tables["updates"].to_pandas(), "objects": tables["objects"].to_pandas(),
+            "nodes": tables["nodes"].to_pandas() if tables["nodes"] is not None else _empty_nodes()}
 
 
 AGG_COLUMNS = ("compute_s_mean", "compute_s_median", "compute_s_p95", "compute_hz", "update_rate_hz",
@@ -500,16 +717,22 @@ AGG_COLUMNS = ("compute_s_mean", "compute_s_median", "compute_s_p95", "compute_h
 def collect_results(out_dir: str | os.PathLike, failed: dict | None = None,
                     warnings_seen: Sequence[str] = ()) -> dict:
     """Rebuild ``updates/objects/sessions.parquet`` and ``summary.json`` from the unit dirs."""
+    import pyarrow.parquet as pq
+
     out = Path(out_dir)
-    try:
-        tables = read_results(out)
-    except EvaluationError:
-        tables = None
+    units = load_units(out)
+    tables = None
     groups = []
-    if tables is not None:
-        for name, df in tables.items():
+    if units:
+        tables = {"sessions": pd.DataFrame([u["summary"] for u in units]), **_unit_tables(units)}
+        for name, t in tables.items():
             tmp = out / f".{name}.parquet.tmp-{uuid.uuid4().hex[:8]}"
-            df.to_parquet(tmp, index=False)
+            if name == "sessions":
+                t.to_parquet(tmp, index=False)
+            elif t is None:
+                _empty_nodes().to_parquet(tmp, index=False)
+            else:
+                pq.write_table(t, tmp)
             os.replace(tmp, out / f"{name}.parquet")
         s = tables["sessions"]
         keys = ["method", "noise", "pacing", "room_type"]
