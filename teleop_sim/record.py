@@ -296,6 +296,8 @@ def record_session(scene: Scene, path: str | Path, config: SessionConfig | None 
         "versions": json.dumps(_versions(), sort_keys=True),
         "perception": json.dumps(_perception_metadata(config, perceived), sort_keys=True),
     }
+    if assets is not None:  # the evaluator rebuilds or checks the library by this identity
+        metadata["assets"] = json.dumps(assets.identity(), sort_keys=True)
     with SessionWriter(path, chunk_size=config.chunk_size) as w:
         w.write_metadata(metadata)
         w.write(topics.GROUND_TRUTH, encode_scene(scene), start, start)
@@ -435,7 +437,9 @@ def config_from_args(args) -> SessionConfig:
     for name in given:
         if name in unused:
             have, need = unused[name]
-            raise ValueError(f"--{name.replace('_', '-')} does not apply to this link: it needs "
+            flag = name.replace("_", "-")
+            flag = f"--{flag}/--no-{flag}" if isinstance(defaults[name], bool) else f"--{flag}"
+            raise ValueError(f"{flag} does not apply to this link: it needs "
                              f"{_cli_condition(need)} (got {_cli_condition(have)})")
     noise_given = _given(PerceptionNoise, args)
     if args.no_noise and noise_given:
