@@ -18,6 +18,10 @@ from inc3d.graph import Box, IncrementalUpdate, Relation, SceneObject
 from teleop_sim.robot import PerceptionNoise, Robot, SentUpdate
 
 
+class GeometryError(ValueError):
+    """A room whose geometry cannot be built (names the object)."""
+
+
 @dataclass
 class PerceptionConfig:
     """Knobs of the fake (the real config has many more)."""

@@ -2,11 +2,13 @@
 
 from __future__ import annotations
 
+import signal
 import sys
 from pathlib import Path
 from typing import TYPE_CHECKING
 
 from teleop_sim.evaluate.session import EvaluationError
+from teleop_sim.evaluate.workers import DEFAULT_SCHEDULER_TIMEOUT_S
 from teleop_sim.resources import DEFAULT_CHECKPOINT_SET, checkpoint_dir
 
 if TYPE_CHECKING:  # playback and sweep load pandas, trimesh and torch: imported where used
@@ -51,6 +53,8 @@ def register(subparsers) -> None:
                    help=f"checkpoint directory (default: the packaged {DEFAULT_CHECKPOINT_SET!r} set)")
     p.add_argument("--workers", type=int, default=None, help="local worker processes (0 = in process)")
     p.add_argument("--scheduler", default=None, help="Dask scheduler address, e.g. tcp://10.0.0.5:8786")
+    p.add_argument("--scheduler-timeout", type=float, default=DEFAULT_SCHEDULER_TIMEOUT_S, metavar="SECONDS",
+                   help="give up when the scheduler has not answered after this long (default: %(default)s)")
     p.add_argument("--foxglove", action="store_true", help="also write Foxglove MCAPs (noise-free units)")
     p.add_argument("--foxglove-meshes", action="store_true", help="meshes instead of cubes in Foxglove output")
     p.add_argument("--write-predictions", action="store_true",
@@ -61,8 +65,13 @@ def register(subparsers) -> None:
 def config_from_args(args) -> SweepConfig:
     from inc3d.noise import NoiseConfig, paper_noise_grid, parse_noise
     from teleop_sim.evaluate.playback import EvalConfig
+    from inc3d.errors import check_output_dir
     from teleop_sim.evaluate.sweep import SweepConfig
 
+    for flag, value in (("--seed", args.seed), ("--noise-seed", args.noise_seed)):
+        if value < 0:
+            raise ValueError(f"{flag} must be >= 0, got {value}")
+    check_output_dir(args.out, "--out results directory", create=False)
     noises = [parse_noise(s, args.noise_seed) for s in (args.noise or ["none"])]
     if args.noise_sweep:
         noises += [n for n in paper_noise_grid(args.noise_seed) if n.label not in {m.label for m in noises}]
@@ -76,16 +85,33 @@ def config_from_args(args) -> SweepConfig:
     return SweepConfig(expand_logs(args.logs), methods, args.out, noises,
                        EvalConfig(pacing=args.pacing, n_points=args.points, seed=args.seed),
                        args.assets, args.checkpoints or str(checkpoint_dir()), args.workers, args.scheduler,
-                       args.foxglove, args.foxglove_meshes, write_predictions=args.write_predictions)
+                       args.foxglove, args.foxglove_meshes, write_predictions=args.write_predictions,
+                       scheduler_timeout_s=args.scheduler_timeout)
 
 
 def main(args) -> int:
+    client = None
     try:
+        if args.scheduler:  # first, before torch and pandas load: an unreachable cluster is said at once
+            from teleop_sim.evaluate.workers import connect_dask
+            client = connect_dask(args.scheduler, args.scheduler_timeout)
         config = config_from_args(args)
-        return evaluate(config)
+        missing = [p for p in config.sources if isinstance(p, str) and not Path(p).exists()]
+        if missing:  # before any unit runs
+            raise EvaluationError(f"log {missing[0]} does not exist"
+                                  + (f" (and {len(missing) - 1} more)" if len(missing) > 1 else ""))
+        return evaluate(config, client=client)
     except (EvaluationError, ValueError) as e:
         print(f"teleop-sim evaluate: error: {e}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt as e:  # SIGINT, or SIGTERM while local workers run (their processes are ended)
+        signum = getattr(e, "signum", signal.SIGINT)
+        print(f"teleop-sim evaluate: interrupted by {signal.Signals(signum).name}; finished units are kept "
+              f"in {args.out}, run the same command again to resume", file=sys.stderr)
+        return 128 + signum
+    finally:
+        if client is not None:
+            client.close()
 
 
 def evaluate(config: SweepConfig, client=None) -> int:
@@ -98,6 +124,9 @@ def evaluate(config: SweepConfig, client=None) -> int:
     with tqdm(total=n, desc="evaluate", unit="unit", file=sys.stderr, disable=None) as bar:
         res = run_sweep(config, client=client, progress=lambda st: bar.update(1))
         bar.update(n - bar.n)
+    if res.failed and not res.computed and not res.skipped:  # one error line: the distinct reasons
+        raise EvaluationError(f"no unit could be evaluated ({len(res.failed)} failed): "
+                              + "; ".join(sorted(set(res.failed.values()))))
     print(f"{len(res.computed)} units computed, {len(res.skipped)} already done, {len(res.failed)} failed "
           f"-> {res.out_dir}")
     for key, err in res.failed.items():
@@ -106,8 +135,6 @@ def evaluate(config: SweepConfig, client=None) -> int:
     if absent:
         print(f"note: {len(absent['sessions'])} sessions without ground truth, e.g. {absent['sessions'][0]}: "
               f"{absent['why']}", file=sys.stderr)
-    if res.failed and not res.computed and not res.skipped:
-        raise EvaluationError("no unit could be evaluated: " + "; ".join(sorted(set(res.failed.values()))))
     return 1 if res.failed else 0
 
 
