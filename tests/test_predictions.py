@@ -65,6 +65,7 @@ def test_score_of_builtin_predictions_gives_the_same_results_files(recorded, tmp
     for k in ua:
         assert ub[k].pop("predictions") == str(pred)
         assert ua[k].pop("inputs")["method"] == k.split("__")[1]  # evaluated units fingerprint their inputs
+        assert ub[k].pop("inputs")["predictions"]["name"] == "predictions.parquet"  # scored ones theirs
         assert ua[k] == ub[k]
     assert not (sc / "predictions.parquet").exists()
     # scoring again resumes: nothing recomputed
@@ -129,6 +130,13 @@ def test_external_predictions_with_mesh_paths_and_exact_timing(demo):
     assert o.loc[17, "pred_asset"] == "mesh:cube.ply"
     s = pd.read_parquet(tmp / "res" / "sessions.parquet").iloc[0]
     assert s["method"] == "my_net" and s["n_missing"] == 1 and s["compute_s_mean"] == pytest.approx(64e-3 / 3)
+    # resumed: the same file is skipped; a changed file recomputes its unit
+    cfg = ScoreConfig([tmp / "mine.parquet"], [tmp / "logs"], tmp / "res", adir, {"n_points": 300})
+    assert score(cfg)["skipped"] == ["demo__my_net__none__realtime"]
+    df.assign(ready_ns=df["ready_ns"] + 5 * MS).to_parquet(tmp / "mine.parquet", index=False)
+    assert score(cfg)["computed"] == ["demo__my_net__none__realtime"]
+    u = pd.read_parquet(tmp / "res" / "updates.parquet")
+    assert list(u["compute_ns"]) == [24 * MS, 50 * MS, 5 * MS]  # every ready time 5 ms later
 
 
 @pytest.mark.parametrize("change, match", [

@@ -61,7 +61,7 @@ def score(config: ScoreConfig) -> dict:
     from teleop_sim.evaluate.playback import evaluate_session
     from teleop_sim.evaluate.predictions import (UNIT_KEYS, PredictionsError, prepare_replay, read_predictions,
                                                  unit_settings)
-    from teleop_sim.evaluate.sweep import UnitSpec, collect_results, resolve_assets, unit_done, write_unit
+    from teleop_sim.evaluate.sweep import UnitSpec, changed_inputs, collect_results, resolve_assets, write_unit
 
     logs = {Path(p).stem: p for p in expand_logs(config.logs)}
     frames, metas = [], []
@@ -103,7 +103,8 @@ def score(config: ScoreConfig) -> dict:
         jobs.append((spec, session, source, prepare_replay(g, session, assets, base)))
     computed, skipped, failed = [], [], {}
     for spec, session, source, (generator, clock, assets) in jobs:
-        if unit_done(spec.unit_dir()):
+        inputs = score_inputs(spec, source, assets)
+        if changed_inputs(spec.unit_dir(), inputs) == []:  # same log, predictions file, assets, settings
             skipped.append(spec.key)
             continue
         try:
@@ -112,10 +113,26 @@ def score(config: ScoreConfig) -> dict:
         except EvaluationError as e:
             failed[spec.key] = str(e)
             continue
-        write_unit(spec, session, result, assets, [], extra_info={"predictions": source})
+        write_unit(spec, session, result, assets, [], extra_info={"predictions": source}, inputs=inputs)
         computed.append(spec.key)
     collect_results(out, failed=failed, warnings_seen=list(dict.fromkeys(seen_warnings)))
     return {"computed": computed, "skipped": skipped, "failed": failed}
+
+
+def score_inputs(spec, source: str, assets) -> dict:
+    """The fingerprint of a scored unit (``inputs`` in its ``session.json``): the log and the
+    predictions file (name and SHA-256), the asset database's content hash, the method name, the
+    noise and the playback settings. A resumed ``score`` recomputes a unit when any differs."""
+    import json
+    from dataclasses import asdict
+
+    from teleop_sim.evaluate.sweep import file_digest
+
+    inputs = {"log": {"name": Path(spec.source).name, "sha256": file_digest(spec.source)},
+              "predictions": {"name": Path(source).name, "sha256": file_digest(source)},
+              "assets": assets.content_hash(), "method": spec.method, "noise": asdict(spec.noise),
+              "eval": asdict(spec.eval)}
+    return json.loads(json.dumps(inputs, sort_keys=True))  # as stored
 
 
 def register(subparsers) -> None:
