@@ -137,6 +137,13 @@ CASES = [
     ("teleop-sim", "evaluate {fx}/junk.mcap --out {fx}/ev --workers -1", "workers must be >= 0, got -1"),
     ("teleop-sim", "evaluate {fx}/junk.mcap --out {fx}/ev --seed -1", "seed must be >= 0, got -1"),
     ("teleop-sim", "evaluate {fx}/junk.mcap --out {fx}/ev --noise-seed -4", "noise-seed must be >= 0, got -4"),
+    # score (predictions files), inc3d import-3dssg
+    ("teleop-sim", "score {fx}/missing.parquet --logs {fx}/junk.mcap --out {fx}/sc", "predictions file {fx}/missing.parquet does not exist"),
+    ("teleop-sim", "score {fx}/file.txt --logs {fx}/junk.mcap --out {fx}/sc", "predictions file {fx}/file.txt: not a readable Parquet file"),
+    ("inc3d", "import-3dssg --relationships {fx}/missing.json --objects {fx}/file.txt --scans {fx}/empty --out {fx}/i3",
+     "{fx}/missing.json does not exist"),
+    ("inc3d", "import-3dssg --relationships {fx}/latin1.up --objects {fx}/file.txt --scans {fx}/empty --out {fx}/i3",
+     "{fx}/latin1.up is not readable JSON"),
     # report
     ("teleop-sim", "report {fx}/missing --name x --reports {fx}/rep", "{fx}/missing"),
     ("teleop-sim", "report {fx}/file.txt --name x --reports {fx}/rep", "{fx}/file.txt"),
