@@ -32,9 +32,9 @@ def _observe(scene, poses, height=1.6, tilt_deg=30.0, voxel=0.01):
         fr = r.render(rot, pos, INTR, IDEAL)
         inst, _ = segment_instances(fr.instance, fr.depth, 20)
         cam = rays * fr.depth.reshape(-1)[:, None]
-        nrm = _pixel_normals(cam.reshape(INTR.height, INTR.width, 3), rays).reshape(-1, 3)
         obs = [{"label": scene.object_by_id()[i.object_id].cls, "points": cam[i.pixels] @ rot.T + pos,
-                "normals": nrm[i.pixels] @ rot.T, "pixels": len(i.pixels), "true_id": i.object_id} for i in inst]
+                "normals": _pixel_normals(cam, rays, i.pixels, INTR.width) @ rot.T, "pixels": len(i.pixels),
+                "true_id": i.object_id} for i in inst]
         fusion.integrate(obs, pos[:2], f)
     return fusion
 

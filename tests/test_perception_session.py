@@ -79,7 +79,7 @@ def test_fully_occluded_object_is_never_emitted():
     # a small box inside a closed bigger one: no ray ever reaches it
     scene = room([obj(1, "cabinet", [0.0, 0.0, 0.6], [1.2, 1.2, 1.2]), obj(2, "nightstand", [0.0, 0.0, 0.3],
                                                                             [0.3, 0.3, 0.3])], floor=(-3, -3, 3, 3))
-    s = perceive_session(scene, box_assets(), PerceptionConfig.ideal(**FAST), seed=0)
+    s = perceive_session(scene, box_assets(), PerceptionConfig.ideal(confirm_min_frames=2, **FAST), seed=0)
     assert [d.majority_true_id for d in s.diagnostics] == [1]
     assert s.counters["objects_missed"] == 1
 

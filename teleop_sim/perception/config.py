@@ -41,7 +41,7 @@ class PerceptionConfig:
     stream_width: int = 640  # pixels of the comparison-stream frames (the sensor's stream)
     stream_height: int = 480  # rows of the comparison-stream frames
     stream_rate_hz: float = 30.0  # rate of the comparison streams, frames per second
-    stream_keyframe_interval_s: float = 5.0  # a stream frame is rendered and encoded every this many s and held in between; 0 = no stream measurement
+    stream_keyframe_interval_s: float = 10.0  # a stream frame is rendered and encoded every this many s and held in between; 0 = no stream measurement
     frame_rate_hz: float = 2.0  # frames processed per second of the walk
     # -- motion (speed: RobotConfig.speed_mps)
     camera_height_m: float = 1.3  # camera above the floor
@@ -65,8 +65,8 @@ class PerceptionConfig:
     # -- segmentation and classification
     min_instance_pixels: int = 30  # instances with fewer valid pixels are dropped (at the estimation resolution)
     confusion_error_full: float = 0.05  # label error rate of a well seen object (visible fraction >= confusion_full_visibility)
-    confusion_error_none: float = 0.6  # label error rate as the visible fraction tends to 0
-    confusion_full_visibility: float = 0.4  # visible fraction in one frame above which the error is confusion_error_full
+    confusion_error_none: float = 0.5  # label error rate as the visible fraction tends to 0
+    confusion_full_visibility: float = 0.2  # visible fraction in one frame above which the error is confusion_error_full
     confusion_groups: tuple = CONFUSION_GROUPS  # groups of classes confused with one another
     visibility_samples: int = 256  # surface samples per object for the visible fraction
     visibility_tolerance_m: float = 0.03  # a sample is seen when the rendered depth agrees within this
@@ -74,7 +74,7 @@ class PerceptionConfig:
     voxel_size_m: float = 0.03  # points of a node are kept on a voxel grid of this size
     association_margin_m: float = 0.10  # boxes grown by this for the 3D overlap test
     association_min_overlap: float = 0.3  # overlap (intersection / smaller volume) needed to associate
-    confirm_min_frames: int = 3  # a node is confirmed when seen in this many frames ...
+    confirm_min_frames: int = 4  # a node is confirmed when seen in this many frames ...
     confirm_min_points: int = 3000  # ... or when it holds this many voxels
     floor_snap_m: float = 0.10  # box bottoms within this of the floor are moved to it (0 = off)
     # -- room geometry

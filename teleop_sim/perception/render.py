@@ -147,31 +147,38 @@ class EmbreeRenderer:
             rotation: (3, 3) world-from-camera rotation; position: (3,) camera centre, metres.
             intr: intrinsics (resolution).
             model: noise and validity.
-            rng: draws the depth noise (one normal per pixel, row-major); None = no noise.
+            rng: draws the depth noise (one normal per valid pixel, row-major); None = no noise.
             colour: also shade a colour image.
         """
         rays, length = self._camera_rays(intr)
         dirs = rays @ rotation.T
         t, prim = self.cast(position, dirs)
-        hit = prim >= 0
         g = self.geometry
-        safe = np.where(hit, prim, 0)
-        depth_true = np.where(hit, t / length, np.nan)
-        cosi = np.where(hit, np.abs(np.einsum("ij,ij->i", g.face_normals[safe], dirs)), 0.0)
-        instance = np.where(hit, g.face_instance[safe], NOTHING).astype(np.int32)
-        in_range = hit & (depth_true >= model.min_range) & (depth_true <= model.max_range)
-        grazing_ok = cosi >= math.cos(math.radians(model.max_incidence_deg))
+        n = len(prim)
+        idx = np.flatnonzero(prim >= 0)
+        p = prim[idx]
+        d_hit = t[idx] / length[idx]
+        c_hit = np.abs(np.einsum("ij,ij->i", g.face_normals[p], dirs[idx]))
+        depth_true = np.full(n, np.nan)
+        depth_true[idx] = d_hit
+        cosi = np.zeros(n)
+        cosi[idx] = c_hit
+        instance = np.full(n, NOTHING, dtype=np.int32)
+        instance[idx] = g.face_instance[p]
+        in_range = (d_hit >= model.min_range) & (d_hit <= model.max_range)
+        grazing_ok = c_hit >= math.cos(math.radians(model.max_incidence_deg))
         valid = in_range & grazing_ok
-        depth = np.where(valid, depth_true, np.nan)
+        dv = d_hit[valid]
         if rng is not None and model.scale > 0:
-            noise = rng.standard_normal(depth.shape)
-            depth = np.where(valid, depth + noise * model.sigma(np.where(valid, depth_true, model.z0)), np.nan)
+            dv = dv + rng.standard_normal(len(dv)) * model.sigma(dv)
+        depth = np.full(n, np.nan)
+        depth[idx[valid]] = dv
         img = None
         if colour:
-            shade = 0.35 + 0.65 * cosi
-            img = np.where(hit[:, None], self.face_colours[safe] * shade[:, None], 0.0)
-            img = np.clip(np.round(img), 0, 255).astype(np.uint8).reshape(intr.height, intr.width, 3)
+            shaded = np.zeros((n, 3))
+            shaded[idx] = self.face_colours[p] * (0.35 + 0.65 * c_hit)[:, None]
+            img = np.clip(np.round(shaded), 0, 255).astype(np.uint8).reshape(intr.height, intr.width, 3)
         shape = (intr.height, intr.width)
         return RenderedFrame(depth.astype(np.float32).reshape(shape), depth_true.astype(np.float32).reshape(shape),
                              instance.reshape(shape), cosi.astype(np.float32).reshape(shape), img,
-                             int(np.count_nonzero(hit & ~in_range)), int(np.count_nonzero(in_range & ~grazing_ok)))
+                             int(np.count_nonzero(~in_range)), int(np.count_nonzero(in_range & ~grazing_ok)))

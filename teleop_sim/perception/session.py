@@ -23,7 +23,7 @@ from inc3d.shape_features import compute_point_shape_feature
 from teleop_sim.perception.camera import Intrinsics, camera_pose, sensor
 from teleop_sim.perception.codecs import stream_frame_bytes
 from teleop_sim.perception.config import PerceptionConfig
-from teleop_sim.perception.estimate import estimate_box
+from teleop_sim.perception.estimate import class_height_map, estimate_box
 from teleop_sim.perception.fusion import Fusion, Track
 from teleop_sim.perception.geometry import build_room_geometry, resolve_walls
 from teleop_sim.perception.pose import drifted_poses
@@ -128,37 +128,73 @@ def _inside_object(scene: Scene, point: np.ndarray) -> int | None:
     return None
 
 
-def _pixel_normals(points_cam: np.ndarray, rays: np.ndarray) -> np.ndarray:
-    """(H, W, 3) unit normals of an (H, W, 3) camera-frame point image by central differences,
-    facing the camera; where a neighbour is invalid, the reversed unit ray."""
-    h, w, _ = points_cam.shape
-    du = np.full_like(points_cam, np.nan)
-    dv = np.full_like(points_cam, np.nan)
-    du[:, 1:-1] = points_cam[:, 2:] - points_cam[:, :-2]
-    dv[1:-1] = points_cam[2:] - points_cam[:-2]
+def _pixel_normals(points_cam: np.ndarray, rays: np.ndarray, pixels: np.ndarray, width: int) -> np.ndarray:
+    """(n, 3) unit normals at the flat pixel indices ``pixels`` of an (H*W, 3) camera-frame point
+    image (NaN where invalid), by central differences of the neighbouring points, facing the
+    camera; where a neighbour is missing or invalid, the reversed unit ray."""
+    n_pix = len(points_cam)
+    col = pixels % width
+    left = np.where(col > 0, pixels - 1, pixels)
+    right = np.where(col < width - 1, pixels + 1, pixels)
+    up = np.maximum(pixels - width, 0)
+    down = np.minimum(pixels + width, n_pix - 1)
+    du = points_cam[right] - points_cam[left]
+    dv = points_cam[down] - points_cam[up]
     n = np.cross(du, dv)
-    norm = np.linalg.norm(n, axis=2, keepdims=True)
-    r = rays.reshape(h, w, 3)
-    fallback = -r / np.linalg.norm(r, axis=2, keepdims=True)
-    ok = np.isfinite(norm) & (norm > 1e-12)
+    norm = np.linalg.norm(n, axis=1, keepdims=True)
+    r = rays[pixels]
+    ok = np.isfinite(norm) & (norm > 1e-12) & ((right != left) & (up != down))[:, None]
+    fallback = -r / np.linalg.norm(r, axis=1, keepdims=True)
     n = np.where(ok, n / np.where(ok, norm, 1.0), fallback)
-    flip = np.einsum("hwc,hwc->hw", n, r) > 0
-    return np.where(flip[..., None], -n, n)
+    flip = np.einsum("ij,ij->i", n, r) > 0
+    return np.where(flip[:, None], -n, n)
 
 
-def _class_aspects(assets) -> dict[str, float]:
-    """Median depth / width of each class's assets."""
-    out = {}
-    for cls in getattr(assets, "classes", []):
-        ext = np.stack([r.extents for r in assets.by_class(cls)])
-        out[cls] = float(np.median(ext[:, 0] / np.maximum(ext[:, 1], 1e-9)))
-    return out
+class ClassPriors:
+    """What the robot knows of each class from the asset library, computed on first use: the
+    median depth / width of its assets and their mean height map
+    (:func:`teleop_sim.perception.estimate.class_height_map`). Cached per database."""
+
+    _cache: "weakref.WeakKeyDictionary" = None
+
+    def __init__(self, assets):
+        self.assets = assets
+        self.aspect: dict[str, float | None] = {}
+        self.template: dict[str, np.ndarray | None] = {}
+
+    @classmethod
+    def of(cls, assets) -> "ClassPriors":
+        import weakref
+
+        if cls._cache is None:
+            cls._cache = weakref.WeakKeyDictionary()
+        try:
+            if assets not in cls._cache:
+                cls._cache[assets] = cls(assets)
+            return cls._cache[assets]
+        except TypeError:  # not weak-referenceable
+            return cls(assets)
+
+    def get(self, name: str) -> tuple[float | None, np.ndarray | None]:
+        if name not in self.aspect:
+            recs = self.assets.by_class(name) if hasattr(self.assets, "by_class") else []
+            if recs:
+                ext = np.stack([r.extents for r in recs])
+                self.aspect[name] = float(np.median(ext[:, 0] / np.maximum(ext[:, 1], 1e-9)))
+                try:
+                    self.template[name] = class_height_map([self.assets.mesh(r.asset_id) for r in recs])
+                except Exception:  # a database without meshes: no template
+                    self.template[name] = None
+            else:
+                self.aspect[name], self.template[name] = None, None
+        return self.aspect[name], self.template[name]
 
 
-def _node_object(track: Track, node_id: int, cls: str, scene_objects: dict, aspect: dict,
+def _node_object(track: Track, node_id: int, cls: str, scene_objects: dict, priors: ClassPriors,
                  cfg: PerceptionConfig, feature_dim: int) -> SceneObject:
     pts = track.points()
-    box = estimate_box(pts, track.viewer(), aspect.get(cls), cfg.floor_snap_m)
+    aspect, template = priors.get(cls)
+    box = estimate_box(pts, track.viewer(), aspect, cfg.floor_snap_m, template=template)
     feature = None
     if len(pts) >= 4:
         c, s = math.cos(box.yaw), math.sin(box.yaw)
@@ -239,7 +275,7 @@ def perceive_session(scene: Scene, assets, config: PerceptionConfig | None = Non
     fusion = Fusion(cfg.voxel_size_m, cfg.association_margin_m, cfg.association_min_overlap,
                     cfg.confirm_min_frames, cfg.confirm_min_points, cfg.confusion_groups)
     objects = scene.object_by_id()
-    aspect = _class_aspects(assets)
+    priors = ClassPriors.of(assets)
     tilt = math.radians(cfg.camera_tilt_down_deg)
     frame_ns = start_ns + np.round(traj.times_s * 1e9).astype(np.int64)
 
@@ -294,14 +330,16 @@ def perceive_session(scene: Scene, assets, config: PerceptionConfig | None = Non
         erot, epos = camera_pose(ep, cfg.camera_height_m, tilt)
         depth_flat = frame.depth.reshape(-1)
         cam_pts = rays * depth_flat[:, None]
-        normals_img = _pixel_normals(cam_pts.reshape(intr.height, intr.width, 3), rays).reshape(-1, 3)
+        all_pix = np.concatenate([inst.pixels for inst in instances])
+        normals_all = _pixel_normals(cam_pts, rays, all_pix, intr.width)
+        offsets = np.cumsum([0] + [len(inst.pixels) for inst in instances])
         observations = []
-        for inst in instances:
+        for j, inst in enumerate(instances):
             truth = objects[inst.object_id]
             label = confusion.label(inst.object_id, truth.cls, vis.get(inst.object_id, 0.0))
             counters["frame_labels_confused"] += int(label != truth.cls)
             pts = cam_pts[inst.pixels] @ erot.T + epos
-            nrm = normals_img[inst.pixels] @ erot.T
+            nrm = normals_all[offsets[j]:offsets[j + 1]] @ erot.T
             observations.append({"label": label, "points": pts, "normals": nrm, "pixels": len(inst.pixels),
                                  "true_id": inst.object_id})
         confirmed, associated = fusion.integrate(observations, epos[:2], f)
@@ -311,7 +349,7 @@ def perceive_session(scene: Scene, assets, config: PerceptionConfig | None = Non
         new_objs = []
         for t in confirmed:
             cls = t.cls()
-            node = _node_object(t, t.node_id, cls, objects, aspect, cfg, getattr(assets, "feature_dim", 0))
+            node = _node_object(t, t.node_id, cls, objects, priors, cfg, getattr(assets, "feature_dim", 0))
             new_objs.append(node)
             emitted.append(node)
             total = sum(t.truth.values())
