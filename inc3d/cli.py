@@ -12,6 +12,7 @@ import sys
 #: Modules that contribute subcommands.
 COMMAND_MODULES: list[str] = [
     "inc3d.train.command",
+    "inc3d.datasets.threedssg_command",
 ]
 
 
@@ -24,8 +25,10 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
-    args = build_parser().parse_args(argv)
-    return int(args.func(args) or 0)
+    """Run ``inc3d``; bad input prints one line (``inc3d train: error: ...``) and returns 2."""
+    from inc3d.errors import run_main
+
+    return run_main("inc3d", build_parser(), argv)
 
 
 if __name__ == "__main__":
