@@ -9,10 +9,28 @@ confirmation), :mod:`.relations` (causal rule edges), :mod:`.codecs` (stream byt
 :class:`PerceptionConfig`; sources and choices: docs/perception.md.
 """
 
-from teleop_sim.perception.config import PerceptionConfig
-from teleop_sim.perception.geometry import GeometryError
-from teleop_sim.perception.session import (FrameRecord, NodeDiagnostic, PerceivedSession, STREAM_NAMES,
-                                           perceive_session)
+from importlib import import_module
+
+#: Public name -> the module that defines it. Imported on first use (PEP 562), so that importing
+#: the package, or :class:`PerceptionConfig` for the command line's options, does not load
+#: trimesh, embreex or scipy (``teleop-sim --help`` stays fast, tests/test_cli_startup.py).
+_EXPORTS = {"PerceptionConfig": "config", "GeometryError": "geometry", "FrameRecord": "session",
+            "NodeDiagnostic": "session", "PerceivedSession": "session", "STREAM_NAMES": "session",
+            "perceive_session": "session"}
 
 __all__ = ["PerceptionConfig", "NodeDiagnostic", "FrameRecord", "PerceivedSession", "perceive_session",
            "GeometryError", "STREAM_NAMES"]
+
+
+def __getattr__(name: str):
+    try:
+        module = _EXPORTS[name]
+    except KeyError:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}") from None
+    value = getattr(import_module(f"{__name__}.{module}"), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__():
+    return sorted(set(globals()) | set(__all__))

@@ -31,7 +31,6 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from inc3d.metrics import sample_surface
 from inc3d.vocab import FINE_TO_COARSE
 
 from teleop_sim.perception.camera import Intrinsics
@@ -150,6 +149,8 @@ class Visibility:
         self.ids = sorted(object_meshes)
         self.n = int(n_samples)
         self.tol = float(tol)
+        from inc3d.metrics import sample_surface  # here, not at import: PerceptionConfig stays light
+
         pts = [sample_surface(*object_meshes[i], n=self.n, seed=int(i)) for i in self.ids]
         self.points = np.concatenate(pts) if pts else np.zeros((0, 3))
         self.owner = np.repeat(np.asarray(self.ids, dtype=np.int64), self.n)
