@@ -74,7 +74,7 @@ def test_validate_names_every_problem_of_a_foreign_log(tmp_path, capsys):
 
 def test_a_recorded_log_is_valid_and_a_minimal_one_without_ground_truth_too(tmp_path, capsys):
     scene = fake_scene(seed=1, n_objects=9, feature_dim=8, room_type="bedroom", relation_radius=3.0)
-    record_session(scene, tmp_path / "ours.mcap", SessionConfig(chunk_size=2000), seed=3)
+    record_session(scene, tmp_path / "ours.mcap", SessionConfig(perception_mode="oracle", chunk_size=2000), seed=3)
     assert validate_log(tmp_path / "ours.mcap") == []
     assert main(["inspect", "--validate", str(tmp_path / "ours.mcap")]) == 0
     assert capsys.readouterr().out.strip().endswith("ours.mcap: valid")
@@ -88,7 +88,7 @@ def test_a_recorded_log_is_valid_and_a_minimal_one_without_ground_truth_too(tmp_
 
 def test_validate_reports_damage_and_exit_status_two_for_unreadable_paths(tmp_path, capsys):
     scene = fake_scene(seed=2, n_objects=9, feature_dim=8, room_type="bedroom", relation_radius=3.0)
-    record_session(scene, tmp_path / "s.mcap", SessionConfig(chunk_size=800), seed=1)
+    record_session(scene, tmp_path / "s.mcap", SessionConfig(perception_mode="oracle", chunk_size=800), seed=1)
     data = (tmp_path / "s.mcap").read_bytes()
     (tmp_path / "cut.mcap").write_bytes(data[: len(data) * 2 // 3])
     kinds = [p.kind for p in validate_log(tmp_path / "cut.mcap")]

@@ -86,7 +86,7 @@ def log(tmp_path_factory):
     path = tmp_path_factory.mktemp("damage") / "s.mcap"
     scene = fake_scene(seed=3, n_objects=17, feature_dim=8, room_type="bedroom", relation_radius=3.0)
     link = LinkConfig(model="netem", rate_mbps=2.0, delay_ms=30, jitter_ms=5, loss="bernoulli", loss_rate=0.25)
-    cfg = SessionConfig(link=link, streams=(StreamSpec("pointcloud", 320_000, 10.0),),
+    cfg = SessionConfig(link=link, perception_mode="oracle", streams=(StreamSpec("pointcloud", 320_000, 10.0),),
                         robot=RobotConfig(stress_rate_hz=30.0), chunk_size=900)
     record_session(scene, path, cfg, seed=11)
     lay = _layout(path)

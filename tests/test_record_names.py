@@ -28,7 +28,7 @@ def test_plain_ids_are_kept_and_others_get_a_hash():
 
 
 def test_colliding_ids_write_separate_files(tmp_path):
-    config = SessionConfig(streams=())
+    config = SessionConfig(perception_mode="oracle", streams=())
     scenes = [_scene("room/1", 0), _scene("room-1", 1), _scene("room 1", 2)]
     results = record_sessions(scenes, tmp_path, config, seed=3, progress=False)
     files = sorted(p.name for p in tmp_path.glob("*.mcap"))
@@ -37,7 +37,7 @@ def test_colliding_ids_write_separate_files(tmp_path):
 
 
 def test_same_id_or_case_only_difference_is_refused_before_writing(tmp_path):
-    config = SessionConfig(streams=())
+    config = SessionConfig(perception_mode="oracle", streams=())
     with pytest.raises(ValueError, match="rooms 'r1' and 'r1' have the same id: both would be written to r1__"):
         record_sessions([_scene("r1"), _scene("r1", 1)], tmp_path, config, progress=False)
     with pytest.raises(ValueError, match="'Room' and 'room' have ids whose file names differ only in letter case"):

@@ -32,7 +32,7 @@ def node_table(session, pairing=None) -> pd.DataFrame:
     """One row per emitted node of a rendered session (columns :data:`NODE_COLUMNS`)."""
     diags = session.perception.get("diagnostics", []) if session.perception else []
     if not diags:
-        return pd.DataFrame({c: pd.Series(dtype=object) for c in NODE_COLUMNS})
+        return _typed(pd.DataFrame({c: pd.Series(dtype=object) for c in NODE_COLUMNS}))
     pairing = pairing if pairing is not None else session.pairing()
     gt = session.ground_truth.object_by_id()
     fp, dup = set(pairing.false_positives), set(pairing.duplicates)
@@ -55,7 +55,24 @@ def node_table(session, pairing=None) -> pd.DataFrame:
                      "frames_seen": int(d.get("frames_seen", 0)), "n_points": int(d.get("n_points", 0)),
                      "emit_frame": int(d.get("emit_frame", 0)), "emit_time_ns": int(d.get("emit_time_ns", 0)),
                      "step": d.get("step"), "e_pos_cm": e[0], "e_size_cm": e[1], "e_ang_deg": e[2]})
-    return pd.DataFrame(rows, columns=list(NODE_COLUMNS))
+    return _typed(pd.DataFrame(rows, columns=list(NODE_COLUMNS)))
+
+
+_NODE_DTYPES = {"node_id": "int64", "status": "string", "true_id": "Int64", "true_class": "string",
+                "est_class": "string", "misclassified": "boolean", "visible_fraction": "float64",
+                "frames_seen": "int64", "n_points": "int64", "emit_frame": "int64", "emit_time_ns": "int64",
+                "step": "Int64", "e_pos_cm": "float64", "e_size_cm": "float64", "e_ang_deg": "float64"}
+
+
+def _typed(df: pd.DataFrame) -> pd.DataFrame:
+    """One dtype per column whatever the rows (nullable ints and booleans), so that every
+    session's ``nodes.parquet`` has the same schema and the tables concatenate."""
+    return df.astype(_NODE_DTYPES)
+
+
+def flags(series) -> np.ndarray:
+    """(N,) float64 of a boolean column (1.0 / 0.0, NaN where unknown)."""
+    return pd.Series(series).astype("Float64").to_numpy(dtype=np.float64, na_value=np.nan)
 
 
 def drift_summary(frames: dict) -> dict:
@@ -89,7 +106,7 @@ def perception_summary(session, nodes: pd.DataFrame, pairing) -> dict:
     if mode != "rendered":
         return out
     m = nodes[nodes["status"] == "matched"]
-    mis = m["misclassified"].astype(float) if len(m) else pd.Series(dtype=float)
+    mis = pd.Series(flags(m["misclassified"])) if len(m) else pd.Series(dtype=float)
     out.update({
         "perc_misclass_rate": float(mis.mean()) if len(mis) else math.nan,
         "perc_e_pos_cm": float(m["e_pos_cm"].mean()) if len(m) else math.nan,

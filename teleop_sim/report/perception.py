@@ -22,6 +22,8 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from teleop_sim.evaluate.perception import flags
+
 #: Visible-fraction bins of :func:`visibility_table`: [lo, hi), the last one closed.
 VISIBILITY_BINS: tuple[float, ...] = (0.0, 0.25, 0.5, 0.75, 1.0)
 
@@ -48,7 +50,7 @@ def visibility_table(nodes: pd.DataFrame) -> pd.DataFrame:
     rows = []
 
     def row(name, g):
-        mis = g["misclassified"].astype(float)
+        mis = pd.Series(flags(g["misclassified"]))
         return {"visible fraction": name, "nodes": int(len(g)),
                 "E_pos cm": float(g["e_pos_cm"].mean()) if len(g) else math.nan,
                 "E_size cm": float(g["e_size_cm"].mean()) if len(g) else math.nan,
@@ -78,7 +80,7 @@ def counts_table(sessions: pd.DataFrame, nodes: pd.DataFrame) -> pd.DataFrame:
                      "matched": int(len(m)), "false positives": int(g["n_false_positive"].sum()),
                      "duplicates": int(g["n_duplicate"].sum()), "missed": int(g["n_missed_perception"].sum()),
                      "missed %": 100.0 * g["n_missed_perception"].sum() / max(gt, 1),
-                     "misclassified %": 100.0 * float(m["misclassified"].astype(float).mean()) if len(m) else math.nan,
+                     "misclassified %": 100.0 * float(np.nanmean(flags(m["misclassified"]))) if len(m) else math.nan,
                      "drift final cm": 100.0 * float(g["perc_drift_final_m"].mean()),
                      "drift final deg": float(g["perc_drift_final_deg"].mean()),
                      "path m": float(g["perc_path_m"].mean()),
@@ -96,7 +98,7 @@ def error_figure(nodes: pd.DataFrame, path: str | Path) -> Path:
     centres = [(a + b) / 2 for a, b in zip(VISIBILITY_BINS[:-1], VISIBILITY_BINS[1:])]
     for ax, col, tcol, title in zip(axes, ("e_pos_cm", "e_size_cm", "e_ang_deg"), ("E_pos cm", "E_size cm", "E_ang deg"),
                                     ("centre error (cm)", "size error (cm)", "yaw error (deg)")):
-        mis = m["misclassified"].astype(bool).to_numpy() if len(m) else np.zeros(0, bool)
+        mis = flags(m["misclassified"]) == 1.0
         ax.scatter(m["visible_fraction"][~mis], m[col][~mis], s=8, alpha=0.45, label="class right")
         ax.scatter(m["visible_fraction"][mis], m[col][mis], s=10, alpha=0.7, marker="x", label="misclassified")
         ax.plot(centres, vt[tcol], "k-o", ms=4, label="bin mean")
