@@ -8,7 +8,8 @@ floor for ceil, a wrong sort key. For every mutation the tool patches the file, 
 tests with ``pytest -x -q`` (in a subprocess, with ``PYTHONPATH`` = the repository root, so the
 patched source is the one imported), restores the file byte for byte, and records whether a test
 failed (*killed*) or all passed (*survived*). A mutation whose text is no longer in the file (the
-code was refactored) is reported as ``n/a`` and not counted; one that does not compile is a bug of
+code was refactored) is reported as ``n/a`` and not counted (re-target it at the same bug in the
+new code); one that does not compile is a bug of
 this list and stops the run.
 
 Usage (from the repository root)::
@@ -67,7 +68,7 @@ M = Mutation
 MET, NOI = "inc3d/metrics.py", "inc3d/noise.py"
 LNK, LOS, SRV, TRC = ("teleop_sim/link/links.py", "teleop_sim/link/loss.py", "teleop_sim/link/servers.py",
                       "teleop_sim/link/traces.py")
-RDR, PLB = "teleop_sim/log/reader.py", "teleop_sim/evaluate/playback.py"
+RDR, SCN, PLB = "teleop_sim/log/reader.py", "teleop_sim/log/scan.py", "teleop_sim/evaluate/playback.py"
 GCN, ENC, DEC = "inc3d/nn/triplet_gcn.py", "inc3d/nn/encoder.py", "inc3d/nn/decoders.py"
 SGF, SEQ = "inc3d/datasets/sgfront.py", "inc3d/datasets/sequences.py"
 
@@ -92,7 +93,7 @@ MUTATIONS: dict[str, list[Mutation]] = {
         M(MET, "return float(a + b) if directions == \"sum\" else float((a + b) / 2)",
           "return float(a + b) if directions == \"sum\" else float(max(a, b))", "chamfer 'mean' uses max"),
         M(MET, "flip = r1 + r2 > 1", "flip = r1 + r2 > 2", "sample_surface: no fold-back (points off the triangle)"),
-        M(MET, "idx = rng.choice(len(f), size=n, p=area / total)", "idx = rng.choice(len(f), size=n)",
+        M(MET, "cdf = (area / total).cumsum()", "cdf = np.ones_like(area).cumsum()",
           "sample_surface: faces chosen uniformly, not by area"),
     ],
     "noise": [
@@ -157,10 +158,10 @@ MUTATIONS: dict[str, list[Mutation]] = {
           "out.sort(key=lambda r: (r.arrival_time_ns, -r.sequence))", "arrival ties broken the wrong way"),
         M(RDR, "ReceivedUpdate(update, int(m.publish_time_ns), int(m.log_time_ns), sequence)",
           "ReceivedUpdate(update, int(m.log_time_ns), int(m.publish_time_ns), sequence)", "send/arrival swapped"),
-        M(RDR, "for r in inner:\n", "for r in inner[:-1]:\n", "last record of every chunk dropped"),
+        M(SCN, "            for r in inner:\n", "            for r in inner[:-1]:\n", "last record of every chunk dropped"),
         M(RDR, "fallback = {i + 1: t for i, t in enumerate(topics.TOPICS)}",
           "fallback = {i: t for i, t in enumerate(topics.TOPICS)}", "fallback channel ids off by one"),
-        M(RDR, "return sorted(out, key=lambda d: d.get(\"sequence\", 0))", "return out",
+        M(RDR, "self._link_stats = sorted(out, key=lambda d: d[\"sequence\"])", "self._link_stats = out",
           "link stats not sorted by sequence"),
         M(RDR, "batches.sort(key=lambda d: d[\"first_frame\"])", "pass", "stream batches not sorted by first frame"),
     ],
@@ -288,8 +289,8 @@ ROUND_2: dict[str, list[Mutation]] = {
     "playback": [
         M(PLB, "\"scene_cd\": _mean([v[0] for v in shape.values()])", "\"scene_cd\": _mean([c for c, _ in step_shape])",
           "scene CD over this update only"),
-        M(PLB, "\"latency_ms_p50\": _pctl(updates[\"latency_ns\"] / 1e6, 50)",
-          "\"latency_ms_p50\": _pctl(updates[\"latency_ns\"] / 1e3, 50)", "latency p50 in microseconds"),
+        M(PLB, "\"latency_ms_p50\": _pctl(u[\"latency_ns\"].astype(np.float64) / 1e6, 50)",
+          "\"latency_ms_p50\": _pctl(u[\"latency_ns\"].astype(np.float64) / 1e3, 50)", "latency p50 in microseconds"),
         M(PLB, "rate = 1.0 / compute.mean() if", "rate = 1.0 / compute.sum() if", "afap rate from total compute"),
     ],
     "nn": [
