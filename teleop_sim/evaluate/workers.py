@@ -14,19 +14,19 @@ to a Dask scheduler, and the checks a worker makes before it starts a unit.
 
 from __future__ import annotations
 
-import concurrent.futures as cf
 import contextlib
-import ctypes
 import os
 import re
 import signal
-import socket
 import sys
 import threading
 from pathlib import Path
-from typing import Iterator
+from typing import TYPE_CHECKING, Iterator
 
 from teleop_sim.evaluate.session import EvaluationError
+
+if TYPE_CHECKING:  # the command line imports this module for a constant: the rest loads when used
+    import concurrent.futures as cf
 
 #: Seconds to wait for the Dask scheduler's handshake (``--scheduler-timeout``).
 DEFAULT_SCHEDULER_TIMEOUT_S = 5.0
@@ -53,6 +53,8 @@ class SchedulerUnreachable(EvaluationError):
 # -- the worker's identity and what it can see -----------------------------------------------------
 def worker_name() -> str:
     """``Dask worker tcp://10.0.0.7:40123 on node7`` on a Dask worker, else ``worker process 4242 on HOST``."""
+    import socket
+
     host = socket.gethostname()
     if "distributed" in sys.modules:  # only a Dask worker has imported it without our asking
         try:
@@ -97,6 +99,7 @@ def _worker_init(parent_pid: int) -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, signal.SIG_DFL)  # a forked worker inherits the parent's handler
     if sys.platform.startswith("linux"):
+        import ctypes
         try:
             libc = ctypes.CDLL(None, use_errno=True)
             libc.prctl(1, int(signal.SIGTERM), 0, 0, 0)  # PR_SET_PDEATHSIG = 1
@@ -133,6 +136,8 @@ def local_pool(max_workers: int) -> Iterator[cf.ProcessPoolExecutor]:
     raises KeyboardInterrupt; on any exception the workers are terminated before it propagates.
     On a normal exit the pool shuts down as usual (all submitted work finished).
     """
+    import concurrent.futures as cf
+
     pool = cf.ProcessPoolExecutor(max_workers=max_workers, initializer=_worker_init, initargs=(os.getpid(),))
     previous = None
     if threading.current_thread() is threading.main_thread():
