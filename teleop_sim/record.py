@@ -453,6 +453,9 @@ def config_from_args(args) -> SessionConfig:
     else:
         by_name = {s.name: s for s in DEFAULT_STREAMS}
         wanted = [s.strip() for s in args.streams.split(",") if s.strip()]
+        if not wanted:
+            raise ValueError(f"--streams {args.streams!r} names no stream; expected 'none' or a comma list of: "
+                             f"{', '.join(by_name)}")
         bad = [s for s in wanted if s not in by_name]
         if bad:
             raise ValueError(f"unknown stream(s) {bad}; expected 'none' or a comma list of: {', '.join(by_name)}")
