@@ -101,7 +101,9 @@ class PerceivedSession:
         stream_frame_times_ns: (F,) int64 send times of the stream frames.
         counters: event counts (docs/perception.md lists them).
         sample_frame: ``{"depth": (H, W) float32 m NaN invalid, "colour": (H, W, 3) uint8,
-            "instance": (H, W) int32}`` at the stream resolution; empty when no frame was rendered.
+            "instance": (H, W) int32}`` at the stream resolution: the stream keyframe that shows the
+            most object pixels (without stream measurement: the processed frame that does,
+            rendered again at the stream resolution); empty when no frame was rendered.
         warnings: notes (walls synthesised, nothing confirmed, ...).
         duration_ns: length of the walk, integer ns.
     """
@@ -285,14 +287,13 @@ def perceive_session(scene: Scene, assets, config: PerceptionConfig | None = Non
         key_targets = list(np.arange(0.0, traj.duration_s + 1e-9, cfg.stream_keyframe_interval_s))
     keyframes: list[tuple[float, dict]] = []
     sample: dict = {}
-    mid_time = traj.duration_s / 2
 
     frames: list[FrameRecord] = []
     emitted: list[SceneObject] = []
     diagnostics: list[NodeDiagnostic] = []
     updates = []
     claimed: set[int] = set()
-    mid_candidate = None
+    best_candidate = None  # (object pixels, rotation, position) of the processed frame that sees most objects
     for f in range(len(traj.times_s)):
         tp, ep = traj.poses[f], est_poses[f]
         counters["frames_total"] += 1
@@ -307,8 +308,9 @@ def perceive_session(scene: Scene, assets, config: PerceptionConfig | None = Non
         counters["frames_rendered"] += 1
         counters["pixels_invalid_range"] += frame.invalid_range
         counters["pixels_invalid_grazing"] += frame.invalid_grazing
-        if mid_candidate is None or abs(traj.times_s[f] - mid_time) < abs(traj.times_s[mid_candidate[0]] - mid_time):
-            mid_candidate = (f, rot, pos)
+        n_object_px = int(np.count_nonzero(frame.instance >= 0))
+        if best_candidate is None or n_object_px > best_candidate[0]:
+            best_candidate = (n_object_px, rot, pos)
         while key_targets and key_targets[0] <= traj.times_s[f] + 1e-9:
             key_targets.pop(0)
             if keyframes and keyframes[-1][0] == traj.times_s[f]:
@@ -318,9 +320,9 @@ def perceive_session(scene: Scene, assets, config: PerceptionConfig | None = Non
                 big.colour, big.depth, rays_stream, cfg.jpeg_quality, cfg.depth_codec, cfg.zstd_level,
                 cfg.pointcloud_voxel_m, cfg.pointcloud_point_bytes)))
             counters["stream_keyframes"] += 1
-            if not sample or abs(traj.times_s[f] - mid_time) < abs(sample["time_s"] - mid_time):
-                sample = {"depth": big.depth, "colour": big.colour, "instance": big.instance,
-                          "time_s": float(traj.times_s[f])}
+            n_big = int(np.count_nonzero(big.instance >= 0))
+            if not sample or n_big > sample["object_pixels"]:
+                sample = {"depth": big.depth, "colour": big.colour, "instance": big.instance, "object_pixels": n_big}
         vis = visibility.observe(rot, pos, intr, frame.depth_true, frame.depth, frame.instance)
         instances, dropped = segment_instances(frame.instance, frame.depth, cfg.min_instance_pixels)
         counters["instances_dropped_small"] += dropped
@@ -395,10 +397,10 @@ def perceive_session(scene: Scene, assets, config: PerceptionConfig | None = Non
         for name in STREAM_NAMES:
             per_key = np.array([k[1][name] for k in keyframes], dtype=np.int64)
             stream_bytes[name] = per_key[which]
-    if not sample and mid_candidate is not None:
-        _, rot, pos = mid_candidate
+    if not sample and best_candidate is not None:
+        _, rot, pos = best_candidate
         big = renderer.render(rot, pos, intr_stream, model, rng_stream, colour=True)
         sample = {"depth": big.depth, "colour": big.colour, "instance": big.instance}
-    sample.pop("time_s", None)
+    sample.pop("object_pixels", None)
     return PerceivedSession(updates, diagnostics, frames, stream_bytes, stream_times, counters, sample, warnings,
                             duration_ns)
