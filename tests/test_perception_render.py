@@ -8,7 +8,7 @@ import trimesh
 
 from perception_fixtures import box_assets, obj, room
 from teleop_sim.perception.camera import Intrinsics, camera_pose
-from teleop_sim.perception.geometry import NOTHING, STRUCTURE, GeometryError, build_room_geometry
+from teleop_sim.perception.geometry import NOTHING, GeometryError, build_room_geometry
 from teleop_sim.perception.render import DepthModel, EmbreeRenderer
 
 INTR = Intrinsics.from_fov(160, 120, 57.0, 43.0)

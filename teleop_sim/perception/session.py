@@ -13,7 +13,8 @@ scene, assets, configs and seed give the same session.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field, replace
+import weakref
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -157,7 +158,7 @@ class ClassPriors:
     median depth / width of its assets and their mean height map
     (:func:`teleop_sim.perception.estimate.class_height_map`). Cached per database."""
 
-    _cache: "weakref.WeakKeyDictionary" = None
+    _cache: weakref.WeakKeyDictionary | None = None
 
     def __init__(self, assets):
         self.assets = assets
@@ -166,7 +167,6 @@ class ClassPriors:
 
     @classmethod
     def of(cls, assets) -> "ClassPriors":
-        import weakref
 
         if cls._cache is None:
             cls._cache = weakref.WeakKeyDictionary()
