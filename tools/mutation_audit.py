@@ -349,7 +349,7 @@ def main(argv=None) -> int:
     ap.add_argument("--round1", action="store_true", help="only the first-round mutations (the report's list)")
     ap.add_argument("--round2", action="store_true", help="only the second-round mutations")
     ap.add_argument("--only-existing", action="store_true", help="run without tests/test_exact_*.py")
-    ap.add_argument("--timeout", type=float, default=300.0, help="seconds per test run (default 300)")
+    ap.add_argument("--timeout", type=float, default=120.0, help="seconds per test run (default 120; a hang counts as killed)")
     args = ap.parse_args(argv)
     if args.round1 and args.round2:
         print("give --round1 or --round2, not both", file=sys.stderr)
