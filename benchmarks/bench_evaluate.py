@@ -2,13 +2,14 @@
 
     python benchmarks/bench_evaluate.py                        # reference: the commit before issue 8's evaluator work
     python benchmarks/bench_evaluate.py --reference HEAD~3 --repeats 2
-    python benchmarks/bench_evaluate.py --logs /tmp/logs       # reuse recorded logs (recorded there when missing)
 
 What it does:
 
-1. Records the default run's main sessions once (``teleop-sim run``'s setup: the procedural asset
+1. Records the default run's main sessions (``teleop-sim run``'s setup: the procedural asset
    library of seed 0, 60 test rooms per category of ``generate_split``, the ``verizon-lte-up``
-   link, the run's session seeds) into a temporary directory, with this build's recorder.
+   link, oracle perception, the run's session seeds) into a temporary directory, once per build
+   with that build's recorder (the log format moved on since the reference: version 2 logs are
+   not readable by it). Recording is not timed.
 2. Evaluates ``incremental3d`` on all of them in **one process** (``SweepConfig(workers=0)``,
    default ``EvalConfig``, assets rebuilt from the logs' seed, as ``teleop-sim evaluate logs/``
    does), once with a **reference** build (``--reference REV``, checked out with ``git worktree``
@@ -43,9 +44,10 @@ METRIC_COLUMNS = ("object_id", "gt_asset", "pred_asset", "missing", "e_pos_cm", 
                   "pred_yaw")
 
 
-def record_default_logs(out: Path) -> list[Path]:
-    """The default run's main sessions (60 test rooms per category over verizon-lte-up) into ``out``."""
-    sys.path.insert(0, str(ROOT))
+def record_default_logs(out: Path, root: str) -> int:
+    """The default run's main sessions (60 test rooms per category over verizon-lte-up) into ``out``,
+    recorded with the code under ``root``; returns the number of logs."""
+    sys.path.insert(0, root)
     from teleop_sim.link import LinkConfig
     from teleop_sim.record import SessionConfig, record_session
     from teleop_sim.run import LINKS, RunConfig, _session_seed
@@ -56,14 +58,14 @@ def record_default_logs(out: Path) -> list[Path]:
     out.mkdir(parents=True, exist_ok=True)
     assets = build_asset_database(seed=rc.asset_seed)
     cfg = SessionConfig(link=LinkConfig(**LINKS[rc.link]))
-    paths = []
+    n = 0
     for ci, c in enumerate(rc.categories):
         for i, scene in enumerate(generate_split(c, "test", rc.sessions_per_category, rc.seed, assets)):
             p = out / f"{scene.scene_id}__{rc.link}.mcap"
             if not p.is_file():
                 record_session(scene, p, cfg, seed=_session_seed(rc.seed, ci, i, 0), assets=assets)
-            paths.append(p)
-    return paths
+            n += 1
+    return n
 
 
 def worker(root: str, logs: str, out: str, checkpoints: str) -> dict:
@@ -78,15 +80,19 @@ def worker(root: str, logs: str, out: str, checkpoints: str) -> dict:
     t = time.perf_counter()
     result = run_sweep(cfg)
     total = time.perf_counter() - t
+    if result.failed:
+        raise SystemExit(f"{len(result.failed)} units failed, e.g. {next(iter(result.failed.values()))}")
     compute = float(pd.read_parquet(Path(out) / "updates.parquet")["compute_ns"].sum()) / 1e9
     return {"total_s": total, "compute_s": compute, "rest_s": total - compute, "units": len(result.computed),
             "failed": len(result.failed)}
 
 
-def run_worker(root: Path, logs: Path, out: Path, checkpoints: Path, cache: Path) -> dict:
-    env = {**os.environ, "PYTHONPATH": str(root), "TELEOP_CACHE_DIR": str(cache)}
-    cmd = [sys.executable, str(Path(__file__).resolve()), "--worker", str(root), "--logs", str(logs),
-           "--out", str(out), "--checkpoints", str(checkpoints)]
+def run_worker(root: Path, logs: Path, out: Path, checkpoints: Path, cache: Path, record: bool = False) -> dict:
+    # the reference looked for traces beside the checkout; point it at this build's packaged ones
+    env = {**os.environ, "PYTHONPATH": str(root), "TELEOP_CACHE_DIR": str(cache),
+           "TELEOP_TRACES_DIR": str(ROOT / "teleop_sim" / "data" / "traces")}
+    cmd = [sys.executable, "-W", "ignore", str(Path(__file__).resolve()), "--worker", str(root), "--logs", str(logs),
+           "--out", str(out), "--checkpoints", str(checkpoints)] + (["--record"] if record else [])
     proc = subprocess.run(cmd, env=env, cwd=str(root), capture_output=True, text=True)
     if proc.returncode != 0:
         raise SystemExit(f"evaluation with {root} failed:\n{proc.stderr[-3000:]}")
@@ -116,35 +122,41 @@ def compare_objects(a: Path, b: Path) -> str:
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--reference", default=DEFAULT_REFERENCE, help="git revision of the reference build")
-    ap.add_argument("--logs", default=None, help="directory of recorded logs (recorded there when empty)")
     ap.add_argument("--repeats", type=int, default=1, help="runs per build; the fastest is kept")
-    ap.add_argument("--checkpoints", default=str(ROOT / "checkpoints"))
+    ap.add_argument("--checkpoints", default=str(ROOT / "teleop_sim" / "data" / "checkpoints" / "oracle"),
+                    help="checkpoint directory both builds load (default: the packaged checkpoints)")
     ap.add_argument("--worker", default=None, help=argparse.SUPPRESS)
     ap.add_argument("--out", default=None, help=argparse.SUPPRESS)
+    ap.add_argument("--logs", default=None, help=argparse.SUPPRESS)
+    ap.add_argument("--record", action="store_true", help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
     if args.worker:
-        print(json.dumps(worker(args.worker, args.logs, args.out, args.checkpoints)))
+        if args.record:
+            print(json.dumps({"logs": record_default_logs(Path(args.logs), args.worker)}))
+        else:
+            print(json.dumps(worker(args.worker, args.logs, args.out, args.checkpoints)))
         return 0
     if args.repeats < 1:
         print(f"--repeats must be >= 1, got {args.repeats}", file=sys.stderr)
         return 2
     tmp = Path(tempfile.mkdtemp(prefix="bench-evaluate-"))
-    logs = Path(args.logs) if args.logs else tmp / "logs"
-    t = time.perf_counter()
-    n = len(record_default_logs(logs))
-    print(f"logs: {n} sessions in {logs} ({time.perf_counter() - t:.1f} s)")
     ref_root = tmp / "reference"
     subprocess.run(["git", "-C", str(ROOT), "worktree", "add", "--detach", str(ref_root), args.reference],
                    check=True, capture_output=True)
     checkpoints = Path(args.checkpoints).resolve()
+    logs = {"reference": tmp / "logs-reference", "this": tmp / "logs-this"}
     try:
+        t = time.perf_counter()
+        n = run_worker(ref_root, logs["reference"], tmp, checkpoints, tmp / "cache-rec", record=True)["logs"]
+        n_this = run_worker(ROOT, logs["this"], tmp, checkpoints, tmp / "cache-rec", record=True)["logs"]
+        print(f"logs: {n} + {n_this} sessions recorded under {tmp} ({time.perf_counter() - t:.1f} s)")
         runs: dict[str, dict] = {}
         for rep in range(args.repeats):
             for name, root, cache in (("reference", ref_root, tmp / "cache-ref"),
                                       ("this build, cold cache", ROOT, tmp / f"cache-cold-{rep}"),
                                       ("this build, warm cache", ROOT, tmp / f"cache-cold-{rep}")):
                 out = tmp / f"out-{name.replace(' ', '').replace(',', '-')}-{rep}"
-                r = run_worker(root, logs, out, checkpoints, cache)
+                r = run_worker(root, logs["reference" if root == ref_root else "this"], out, checkpoints, cache)
                 r["out"] = out
                 if name not in runs or r["total_s"] < runs[name]["total_s"]:
                     runs[name] = r
@@ -156,7 +168,7 @@ def main(argv=None) -> int:
                   f"{ref['rest_s'] / r['rest_s']:10.1f}x   ({r['units']} units, {r['failed']} failed)")
         print(f"\nper-object metrics, reference vs this build: "
               f"{compare_objects(ref['out'], runs['this build, warm cache']['out'])}")
-        print(f"load average: {', '.join(f'{x:.2f}' for x in os.getloadavg())}")
+        print(f"load average: {', '.join(f'{x:.2f}' for x in os.getloadavg())}, {os.cpu_count()} CPUs")
     finally:
         subprocess.run(["git", "-C", str(ROOT), "worktree", "remove", "--force", str(ref_root)], capture_output=True)
     return 0

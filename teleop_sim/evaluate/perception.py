@@ -28,11 +28,14 @@ NODE_COLUMNS = ("node_id", "status", "true_id", "true_class", "est_class", "misc
                 "frames_seen", "n_points", "emit_frame", "emit_time_ns", "step", "e_pos_cm", "e_size_cm", "e_ang_deg")
 
 
+_EMPTY_NODES = pd.DataFrame({c: pd.Series(dtype=object) for c in NODE_COLUMNS})
+
+
 def node_table(session, pairing=None) -> pd.DataFrame:
     """One row per emitted node of a rendered session (columns :data:`NODE_COLUMNS`)."""
     diags = session.perception.get("diagnostics", []) if session.perception else []
-    if not diags:
-        return pd.DataFrame({c: pd.Series(dtype=object) for c in NODE_COLUMNS})
+    if not diags:  # an oracle session: the empty table (a copy of one made once)
+        return _EMPTY_NODES.copy()
     pairing = pairing if pairing is not None else session.pairing()
     gt = session.ground_truth.object_by_id()
     fp, dup = set(pairing.false_positives), set(pairing.duplicates)

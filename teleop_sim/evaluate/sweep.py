@@ -512,6 +512,8 @@ def write_unit(spec: UnitSpec, session: SessionData, result: UnitResult, assets:
         from teleop_sim.evaluate.predictions import write_predictions
         write_predictions(predictions[0], tmp / "predictions.parquet", predictions[1])
     for name in UNIT_TABLES:
+        if name == "nodes" and not len(result.nodes):
+            continue  # an oracle session emits no nodes: no file (readers treat a missing one as empty)
         _write_unit_table(getattr(result, name), tmp / f"{name}.arrow")
     _write_sample_frame(Path(spec.out_dir), session)
     info = {"format": RESULTS_FORMAT, "version": RESULTS_VERSION, "key": spec.key,
