@@ -437,7 +437,9 @@ def config_from_args(args) -> SessionConfig:
     for name in given:
         if name in unused:
             have, need = unused[name]
-            raise ValueError(f"--{name.replace('_', '-')} does not apply to this link: it needs "
+            flag = name.replace("_", "-")
+            flag = f"--{flag}/--no-{flag}" if isinstance(defaults[name], bool) else f"--{flag}"
+            raise ValueError(f"{flag} does not apply to this link: it needs "
                              f"{_cli_condition(need)} (got {_cli_condition(have)})")
     noise_given = _given(PerceptionNoise, args)
     if args.no_noise and noise_given:
@@ -451,6 +453,9 @@ def config_from_args(args) -> SessionConfig:
     else:
         by_name = {s.name: s for s in DEFAULT_STREAMS}
         wanted = [s.strip() for s in args.streams.split(",") if s.strip()]
+        if not wanted:
+            raise ValueError(f"--streams {args.streams!r} names no stream; expected 'none' or a comma list of: "
+                             f"{', '.join(by_name)}")
         bad = [s for s in wanted if s not in by_name]
         if bad:
             raise ValueError(f"unknown stream(s) {bad}; expected 'none' or a comma list of: {', '.join(by_name)}")
