@@ -28,11 +28,26 @@ NODE_COLUMNS = ("node_id", "status", "true_id", "true_class", "est_class", "misc
                 "frames_seen", "n_points", "emit_frame", "emit_time_ns", "step", "e_pos_cm", "e_size_cm", "e_ang_deg")
 
 
+_NODE_DTYPES = {"node_id": "int64", "status": "string", "true_id": "Int64", "true_class": "string",
+                "est_class": "string", "misclassified": "boolean", "visible_fraction": "float64",
+                "frames_seen": "int64", "n_points": "int64", "emit_frame": "int64", "emit_time_ns": "int64",
+                "step": "Int64", "e_pos_cm": "float64", "e_size_cm": "float64", "e_ang_deg": "float64"}
+
+
+def _typed(df: pd.DataFrame) -> pd.DataFrame:
+    """One dtype per column whatever the rows (nullable ints and booleans), so that every
+    session's ``nodes.parquet`` has the same schema and the tables concatenate."""
+    return df.astype(_NODE_DTYPES)
+
+
+_EMPTY_NODES = _typed(pd.DataFrame({c: pd.Series(dtype=object) for c in NODE_COLUMNS}))
+
+
 def node_table(session, pairing=None) -> pd.DataFrame:
     """One row per emitted node of a rendered session (columns :data:`NODE_COLUMNS`)."""
     diags = session.perception.get("diagnostics", []) if session.perception else []
-    if not diags:
-        return _typed(pd.DataFrame({c: pd.Series(dtype=object) for c in NODE_COLUMNS}))
+    if not diags:  # an oracle session: the empty table (a copy of one made once)
+        return _EMPTY_NODES.copy()
     pairing = pairing if pairing is not None else session.pairing()
     gt = session.ground_truth.object_by_id()
     fp, dup = set(pairing.false_positives), set(pairing.duplicates)
@@ -56,18 +71,6 @@ def node_table(session, pairing=None) -> pd.DataFrame:
                      "emit_frame": int(d.get("emit_frame", 0)), "emit_time_ns": int(d.get("emit_time_ns", 0)),
                      "step": d.get("step"), "e_pos_cm": e[0], "e_size_cm": e[1], "e_ang_deg": e[2]})
     return _typed(pd.DataFrame(rows, columns=list(NODE_COLUMNS)))
-
-
-_NODE_DTYPES = {"node_id": "int64", "status": "string", "true_id": "Int64", "true_class": "string",
-                "est_class": "string", "misclassified": "boolean", "visible_fraction": "float64",
-                "frames_seen": "int64", "n_points": "int64", "emit_frame": "int64", "emit_time_ns": "int64",
-                "step": "Int64", "e_pos_cm": "float64", "e_size_cm": "float64", "e_ang_deg": "float64"}
-
-
-def _typed(df: pd.DataFrame) -> pd.DataFrame:
-    """One dtype per column whatever the rows (nullable ints and booleans), so that every
-    session's ``nodes.parquet`` has the same schema and the tables concatenate."""
-    return df.astype(_NODE_DTYPES)
 
 
 def flags(series) -> np.ndarray:
