@@ -379,3 +379,32 @@ def test_inspect_shows_the_perception(tmp_path, fake_pipeline, capsys):
     text = capsys.readouterr().out
     assert "perception: rendered; 10 nodes emitted (1 from no object)" in text
     assert "sample_frame/colour.png" in text and "/perception/nodes" in text
+
+
+def test_sweep_and_report_over_an_empty_rendered_session_and_a_normal_one(tmp_path, fake_pipeline):
+    """A rendered session where nothing was confirmed has no updates: its units still concatenate
+    with the others (same column types) and the report builds, every object of it missed."""
+    from teleop_sim.evaluate import EvalConfig, SweepConfig, read_results, run_sweep
+    from teleop_sim.report import build_report
+    from teleop_sim.world.asset_library import build_asset_database
+    from teleop_sim.world.rooms import generate_split
+
+    lib = build_asset_database(seed=1, per_class=1)
+    rooms = generate_split("bedroom", "test", 2, 5, lib)
+    empty = SessionConfig(perception_mode="rendered", streams=(),
+                          perception=fake_pipeline.PerceptionConfig(confirm_nothing=True))
+    with pytest.warns(PerceptionWarning):
+        record_session(rooms[0], tmp_path / "logs" / "empty.mcap", empty, seed=1, assets=lib)
+    record_session(rooms[1], tmp_path / "logs" / "full.mcap", SessionConfig(perception_mode="rendered", streams=()),
+                   seed=2, assets=lib)
+    out = tmp_path / "results"
+    res = run_sweep(SweepConfig([tmp_path / "logs" / "empty.mcap", tmp_path / "logs" / "full.mcap"],
+                                ["passthrough"], out, eval=EvalConfig(n_points=30), workers=0,
+                                assets_dir=str(lib.save(tmp_path / "assets"))))
+    assert res.failed == {}
+    t = read_results(out)
+    s = t["sessions"].set_index("session")
+    assert s.loc["empty", "n_updates"] == 0 and s.loc["empty", "n_missing"] == len(rooms[0].objects)
+    assert s.loc["empty", "n_missed_perception"] == len(rooms[0].objects) and s.loc["empty", "fscore"] == 0.0
+    assert set(t["updates"]["session"]) == {"full"} and len(t["objects"]) == len(rooms[0]) + len(rooms[1])
+    assert "## Perception (the robot side)" in build_report(out, "e", tmp_path / "reports").read_text()

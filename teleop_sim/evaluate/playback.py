@@ -325,8 +325,10 @@ def _frame(ident: dict, rows: list[dict]) -> pd.DataFrame:
     """``rows`` as a DataFrame with the unit's identity columns first (one constructor call:
     inserting columns one by one costs more than the rest of the table)."""
     n = len(rows)
+    if n == 0:  # an empty session (nothing perceived): the identity columns typed as in any other unit
+        return pd.DataFrame({k: [v] for k, v in ident.items()}).iloc[0:0].reset_index(drop=True)
     cols = {k: [v] * n for k, v in ident.items()}
-    for k in (rows[0] if rows else ()):
+    for k in rows[0]:
         cols[k] = [r[k] for r in rows]
     return pd.DataFrame(cols)
 
