@@ -134,6 +134,7 @@ def test_evaluator_fast_path_equals_reference_path(tmp_path, monkeypatch):
     monkeypatch.setattr(metrics, "nearest_distances", lambda a, b: brute_nn(metrics._points("src", a),
                                                                            metrics._points("dst", b)))
     monkeypatch.setattr(playback, "sample_surface", reference_sample_surface)
+    monkeypatch.setattr(sweep, "unit_arrow_table", reference_arrow_table)
     monkeypatch.setattr(asset_cache, "cached_asset_database",
                         lambda seed=0, per_class=None, root=None: (build_asset_database(seed, per_class), "built"))
     sweep._ASSETS.clear()
@@ -149,3 +150,37 @@ def test_evaluator_fast_path_equals_reference_path(tmp_path, monkeypatch):
                                   ref["updates"][cols].sort_values(["session", "method", "step"]).reset_index(drop=True),
                                   check_exact=True)
     asset_cache.clear_memory()
+
+
+def reference_arrow_table(df):
+    """How unit tables were converted before the fast path."""
+    import pyarrow as pa
+    return pa.Table.from_pandas(df, preserve_index=False)
+
+
+def test_unit_arrow_table_equals_from_pandas_first_and_cached():
+    """Schema, pandas metadata and values equal ``from_pandas`` on irregular frames: NaN floats,
+    a nullable Int64 with a null, strings with a None, an all-None object column, bools, a column
+    that changes type between calls (null, then string) and an empty frame; the first call (schema
+    made) and later ones (schema reused) alike, and back to the same pandas frame."""
+    import pandas as pd
+
+    from teleop_sim.evaluate.sweep import _TABLE_SCHEMAS, unit_arrow_table
+
+    def frame(k, names):
+        return pd.DataFrame({"session": [f"s{k}"] * 3, "object_id": [7, 3, 11 + k],
+                             "node_id": pd.array([None, 2, 5 + k], dtype="Int64"),
+                             "pred_asset": names, "cd": [math.nan, 0.0, 0.25 * k], "missing": [True, False, k > 1],
+                             "gt_cls": ["chair", None, "bed"], "n": np.array([1, -2, 3], dtype=np.int32)})
+
+    _TABLE_SCHEMAS.clear()
+    frames = [frame(k, names) for k, names in enumerate(([None, None, None], ["a", None, "b"], [None, None, None],
+                                                         ["c", "d", None], ["e", "f", "g"]))]
+    frames.append(frames[0].iloc[:0])
+    for _ in range(2):
+        for df in frames:
+            t = unit_arrow_table(df)
+            r = reference_arrow_table(df)
+            assert t.equals(r, check_metadata=True), df
+            pd.testing.assert_frame_equal(t.to_pandas(), r.to_pandas(), check_exact=True)
+    assert _TABLE_SCHEMAS  # later calls reused a schema

@@ -655,12 +655,40 @@ def load_units(out_dir: str | os.PathLike) -> list[dict]:
 UNIT_TABLES = ("updates", "objects", "nodes")
 
 
+_TABLE_SCHEMAS: dict[tuple, object] = {}
+
+
+def unit_arrow_table(df: pd.DataFrame):
+    """``pa.Table.from_pandas(df, preserve_index=False)``, the same table (schema, pandas metadata,
+    values) at about half the cost: each column is converted on its own (numpy columns through
+    their array, extension ones such as ``str`` and ``Int64`` through theirs, NaN as null as
+    ``from_pandas`` does), and the schema with its pandas metadata is made once per layout
+    (column names, pandas dtypes and Arrow types) and reused."""
+    import pyarrow as pa
+
+    arrays, dtypes = [], []
+    for _, s in df.items():
+        dt = s.dtype
+        dtypes.append(str(dt))
+        if isinstance(dt, np.dtype) and dt.kind in "fiub":
+            arrays.append(pa.array(s.to_numpy(), from_pandas=True))
+        else:
+            arrays.append(pa.array(s.array, from_pandas=True))
+    key = (tuple(df.columns), tuple(dtypes), tuple(a.type for a in arrays))
+    schema = _TABLE_SCHEMAS.get(key)
+    if schema is None:
+        table = pa.Table.from_pandas(df, preserve_index=False)
+        if len(_TABLE_SCHEMAS) < 256 and [f.type for f in table.schema] == list(key[2]):  # else never reused
+            _TABLE_SCHEMAS[key] = table.schema
+        return table
+    return pa.Table.from_arrays(arrays, schema=schema)
+
+
 def _write_unit_table(df: pd.DataFrame, path: Path) -> None:
     """One unit table as an Arrow IPC file: ~10x cheaper to write and read than a small Parquet file."""
-    import pyarrow as pa
     import pyarrow.feather as feather
 
-    feather.write_feather(pa.Table.from_pandas(df, preserve_index=False), path, compression="uncompressed")
+    feather.write_feather(unit_arrow_table(df), path, compression="uncompressed")
 
 
 def _unit_tables(units: list[dict]) -> dict:
