@@ -22,7 +22,7 @@ PROVENANCE = {"machine", "git_commit"}
 
 @pytest.fixture(scope="module")
 def recorded(tmp_path_factory):
-    """One recorded bedroom session (procedural assets, default perception noise, WiFi-like netem link)."""
+    """One recorded bedroom session (procedural assets, the oracle robot with its default noise, WiFi-like netem link)."""
     from teleop_sim.link import LinkConfig
     from teleop_sim.record import SessionConfig, record_session
     from teleop_sim.world.asset_library import build_asset_database
@@ -32,7 +32,7 @@ def recorded(tmp_path_factory):
                                                             "lamp", "chair", "desk", "cabinet", "tv_stand"])
     scene = generate_room("bedroom", 5, db)
     (d / "logs").mkdir()
-    record_session(scene, d / "logs" / "bed-5.mcap", SessionConfig(link=LinkConfig(model="netem", rate_mbps=5,
+    record_session(scene, d / "logs" / "bed-5.mcap", SessionConfig(perception_mode="oracle", link=LinkConfig(model="netem", rate_mbps=5,
                                                                                    delay_ms=20), streams=()),
                    seed=3, assets=db)
     return d, str(db.save(d / "assets"))
