@@ -19,7 +19,9 @@ What it does:
 3. Prints, per build: the wall time of the sweep (``total``), the method's compute time (sum of
    ``compute_ns``: generator ``apply`` plus placing meshes, what Table 1 times) and the rest
    (reading logs, ground-truth sampling, metrics, writing results, collecting), and the ratio of
-   the reference's rest to this build's. Then it checks that the per-object metrics of the two
+   the reference's rest to this build's; then the rest split into ``shape`` (the time inside
+   ``playback._shape`` and ``playback._gt_points``: surface sampling and the k-d tree CD/F-score,
+   1000 points per mesh) and ``other`` (everything else), with the ratio of the other parts. Then it checks that the per-object metrics of the two
    builds are equal (``objects.parquet``: boxes, errors, CD, F-score, assets).
 
 On a shared machine the numbers move with the load; ``--repeats`` keeps the fastest of N runs.
@@ -75,6 +77,24 @@ def worker(root: str, logs: str, out: str, checkpoints: str) -> dict:
     import pandas as pd
     from teleop_sim.evaluate import EvalConfig, SweepConfig, run_sweep
 
+    from teleop_sim.evaluate import playback
+
+    shape = [0.0, 0]  # seconds in the shape metrics (outermost call only), nesting depth
+
+    def timed(f):
+        def g(*a, **k):
+            shape[1] += 1
+            t0 = time.perf_counter()
+            try:
+                return f(*a, **k)
+            finally:
+                shape[1] -= 1
+                if not shape[1]:
+                    shape[0] += time.perf_counter() - t0
+        return g
+
+    # GT sampling and CD/F-score of a placement (both builds have these two functions)
+    playback._shape, playback._gt_points = timed(playback._shape), timed(playback._gt_points)
     sources = sorted(str(p) for p in Path(logs).glob("*.mcap"))
     cfg = SweepConfig(sources, ["incremental3d"], out, eval=EvalConfig(), workers=0, checkpoint_dir=checkpoints)
     t = time.perf_counter()
@@ -83,7 +103,8 @@ def worker(root: str, logs: str, out: str, checkpoints: str) -> dict:
     if result.failed:
         raise SystemExit(f"{len(result.failed)} units failed, e.g. {next(iter(result.failed.values()))}")
     compute = float(pd.read_parquet(Path(out) / "updates.parquet")["compute_ns"].sum()) / 1e9
-    return {"total_s": total, "compute_s": compute, "rest_s": total - compute, "units": len(result.computed),
+    return {"total_s": total, "compute_s": compute, "rest_s": total - compute, "shape_s": shape[0],
+            "other_s": total - compute - shape[0], "units": len(result.computed),
             "failed": len(result.failed)}
 
 
@@ -162,10 +183,14 @@ def main(argv=None) -> int:
                     runs[name] = r
         ref = runs["reference"]
         print(f"\nincremental3d, {n} sessions, one process (reference = {args.reference}):")
-        print(f"{'build':<26} {'total s':>8} {'compute s':>10} {'rest s':>8} {'rest ratio':>11}")
+        print(f"{'build':<26} {'total s':>8} {'compute s':>10} {'rest s':>8} {'rest ratio':>11} "
+              f"{'shape s':>8} {'other s':>8} {'other ratio':>12}")
         for name, r in runs.items():
             print(f"{name:<26} {r['total_s']:8.2f} {r['compute_s']:10.2f} {r['rest_s']:8.2f} "
-                  f"{ref['rest_s'] / r['rest_s']:10.1f}x   ({r['units']} units, {r['failed']} failed)")
+                  f"{ref['rest_s'] / r['rest_s']:10.1f}x {r['shape_s']:8.2f} {r['other_s']:8.2f} "
+                  f"{ref['other_s'] / r['other_s']:11.1f}x   ({r['units']} units, {r['failed']} failed)")
+        print("rest = total - compute; shape = ground-truth sampling + CD/F-score of each placement "
+              "(part of rest); other = rest - shape")
         print(f"\nper-object metrics, reference vs this build: "
               f"{compare_objects(ref['out'], runs['this build, warm cache']['out'])}")
         print(f"load average: {', '.join(f'{x:.2f}' for x in os.getloadavg())}, {os.cpu_count()} CPUs")

@@ -304,15 +304,17 @@ def evaluate_session(session: SessionData, generator, method: str, assets: Asset
              "noise": noise.label, "pacing": config.pacing}
     updates = _frame(ident, rows)
     if obj_rows:
-        objects = _frame(ident, obj_rows)
-        objects["node_id"] = objects["node_id"].astype("Int64")  # None for a missed object
+        objects = _frame(ident, obj_rows, typed={"node_id": "Int64"})  # None for a missed object
     else:  # no ground truth: the columns, no rows
         objects = _empty_objects()
         for k, v in reversed(list(ident.items())):
             objects.insert(0, k, v)
     nodes = node_table(session, pairing)
-    for k in ("scene_id", "session"):
-        nodes.insert(0, k, ident[k])
+    if len(nodes):
+        for k in ("scene_id", "session"):
+            nodes.insert(0, k, ident[k])
+    else:  # an oracle session: the empty table with its identity columns, made once
+        nodes = _empty_session_nodes(nodes, ident)
     summary = dict(ident)
     summary.update(_session_summary(updates, objects, session, noisy, len(missing_ids), config))
     summary.update(perception_summary(session, nodes, pairing))
@@ -321,14 +323,30 @@ def evaluate_session(session: SessionData, generator, method: str, assets: Asset
     return UnitResult(updates, objects, summary, trace, nodes)
 
 
-def _frame(ident: dict, rows: list[dict]) -> pd.DataFrame:
+def _frame(ident: dict, rows: list[dict], typed: dict[str, str] | None = None) -> pd.DataFrame:
     """``rows`` as a DataFrame with the unit's identity columns first (one constructor call:
-    inserting columns one by one costs more than the rest of the table)."""
+    inserting columns one by one costs more than the rest of the table); ``typed``: column ->
+    pandas dtype made at construction (e.g. ``Int64`` for ids with None), not converted after."""
     n = len(rows)
     cols = {k: [v] * n for k, v in ident.items()}
+    typed = typed or {}
     for k in (rows[0] if rows else ()):
-        cols[k] = [r[k] for r in rows]
+        v = [r[k] for r in rows]
+        cols[k] = pd.array(v, dtype=typed[k]) if k in typed else v
     return pd.DataFrame(cols)
+
+
+_EMPTY_SESSION_NODES: list[pd.DataFrame] = []
+
+
+def _empty_session_nodes(nodes: pd.DataFrame, ident: dict) -> pd.DataFrame:
+    """The empty ``nodes`` table with ``session`` and ``scene_id`` in front: no rows, so it does not
+    depend on their values (made once per process from the first one; a copy each time)."""
+    if not _EMPTY_SESSION_NODES or list(_EMPTY_SESSION_NODES[0].columns[2:]) != list(nodes.columns):
+        for k in ("scene_id", "session"):
+            nodes.insert(0, k, ident[k])
+        _EMPTY_SESSION_NODES[:] = [nodes]
+    return _EMPTY_SESSION_NODES[0].copy()
 
 
 _BOX_KEYS = ("cx", "cy", "cz", "sx", "sy", "sz", "yaw")
