@@ -5,9 +5,9 @@
 
 What it does:
 
-1. Records the default run's main sessions (``teleop-sim run``'s setup: the procedural asset
-   library of seed 0, 60 test rooms per category of ``generate_split``, the ``verizon-lte-up``
-   link, oracle perception, the run's session seeds) into a temporary directory, once per build
+1. Records the default run's main sessions as the issue measured them (``teleop-sim run``'s setup
+   at the time: the procedural asset library of seed 0, 60 test rooms per category of
+   ``generate_split``, the ``verizon-lte-up`` link, oracle perception, the run's session seeds) into a temporary directory, once per build
    with that build's recorder (the log format moved on since the reference: version 2 logs are
    not readable by it). Recording is not timed.
 2. Evaluates ``incremental3d`` on all of them in **one process** (``SweepConfig(workers=0)``,
@@ -39,6 +39,8 @@ import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
+#: Rooms per category (the issue's 180 default sessions: 60 per category, oracle perception).
+SESSIONS_PER_CATEGORY = 60
 #: The last commit before issue 8's evaluator work (k-d tree metrics were already in it).
 DEFAULT_REFERENCE = "662d382"
 METRIC_COLUMNS = ("object_id", "gt_asset", "pred_asset", "missing", "e_pos_cm", "e_size_cm", "e_ang_deg",
@@ -56,13 +58,19 @@ def record_default_logs(out: Path, root: str) -> int:
     from teleop_sim.world.asset_library import build_asset_database
     from teleop_sim.world.rooms import generate_split
 
+    import dataclasses
+
     rc = RunConfig()
     out.mkdir(parents=True, exist_ok=True)
     assets = build_asset_database(seed=rc.asset_seed)
-    cfg = SessionConfig(link=LinkConfig(**LINKS[rc.link]))
+    # the issue's setup, whatever the run's defaults became since: oracle perception (builds that
+    # have a perception mode), 60 rooms per category
+    oracle = {"perception_mode": "oracle"} if "perception_mode" in {f.name for f in dataclasses.fields(SessionConfig)} \
+        else {}
+    cfg = SessionConfig(link=LinkConfig(**LINKS[rc.link]), **oracle)
     n = 0
     for ci, c in enumerate(rc.categories):
-        for i, scene in enumerate(generate_split(c, "test", rc.sessions_per_category, rc.seed, assets)):
+        for i, scene in enumerate(generate_split(c, "test", SESSIONS_PER_CATEGORY, rc.seed, assets)):
             p = out / f"{scene.scene_id}__{rc.link}.mcap"
             if not p.is_file():
                 record_session(scene, p, cfg, seed=_session_seed(rc.seed, ci, i, 0), assets=assets)

@@ -442,3 +442,18 @@ def test_a_failing_method_fails_its_units_only(tmp_path, assets_dir):
     assert "method 'crashing' failed on c: RuntimeError: bad tensor shape" in res.failed["c__crashing__none__realtime"]
     summary = json.loads((tmp_path / "summary.json").read_text())
     assert list(summary["failed"]) == ["c__crashing__none__realtime"]
+
+
+def test_a_session_without_updates_collects_with_the_others(tmp_path, assets_dir):
+    """A session that received no update (a rendered robot that emitted nothing) has an empty
+    updates table whose identity columns keep their string dtype, so the sweep still collects."""
+    full, empty = _session(sid="full-7"), _session(sid="empty-3")
+    empty.arrivals = []
+    res = run_sweep(SweepConfig([empty, full], ["passthrough"], tmp_path, eval=EvalConfig(n_points=50),
+                                workers=0, method_factory=factory, assets_dir=assets_dir))
+    assert not res.failed and len(res.computed) == 2
+    tables = read_results(tmp_path)
+    assert sorted(tables["sessions"]["session"]) == ["empty-3", "full-7"]
+    assert list(tables["updates"]["session"].unique()) == ["full-7"] and len(tables["updates"]) == 3
+    assert tables["objects"].groupby("session")["missing"].sum().to_dict() == {"empty-3": 5, "full-7": 0}
+    assert pd.read_parquet(tmp_path / "updates.parquet")["session"].tolist() == ["full-7"] * 3

@@ -328,7 +328,9 @@ def _frame(ident: dict, rows: list[dict], typed: dict[str, str] | None = None) -
     inserting columns one by one costs more than the rest of the table); ``typed``: column ->
     pandas dtype made at construction (e.g. ``Int64`` for ids with None), not converted after."""
     n = len(rows)
-    cols = {k: [v] * n for k, v in ident.items()}
+    # no rows (a session with no update): each identity column still gets its value's dtype (str,
+    # float), not float64, so that the unit's table concatenates with the others
+    cols = {k: [v] * n for k, v in ident.items()} if n else {k: pd.Series([v]).iloc[:0] for k, v in ident.items()}
     typed = typed or {}
     for k in (rows[0] if rows else ()):
         v = [r[k] for r in rows]
