@@ -87,7 +87,7 @@ class RunConfig:
     """
 
     categories: tuple[str, ...] = ("bedroom", "livingroom", "diningroom")  # room categories
-    sessions_per_category: int = 40  # rooms per category over the default link (40: the rendered robot keeps the job under 10 min on 2 cores)
+    sessions_per_category: int = 60  # rooms per category over the default link (60: ~3-4 min with the rendered robot on 2 cores)
     link: str = "verizon-lte-up"  # default link
     other_links: tuple[str, ...] = ("tmobile-lte-up", "tmobile-umts-up", "wifi", "wifi-lossy")  # link table
     sessions_per_other_link: int = 4  # rooms per category over each extra link
