@@ -9,7 +9,7 @@ confirmation), :mod:`.relations` (causal rule edges), :mod:`.codecs` (stream byt
 :class:`PerceptionConfig`; sources and choices: docs/perception.md.
 """
 
-from importlib import import_module
+from teleop_sim.lazy_exports import lazy_exports
 
 #: Public name -> the module that defines it. Imported on first use (PEP 562), so that importing
 #: the package, or :class:`PerceptionConfig` for the command line's options, does not load
@@ -21,16 +21,4 @@ _EXPORTS = {"PerceptionConfig": "config", "GeometryError": "geometry", "FrameRec
 __all__ = ["PerceptionConfig", "NodeDiagnostic", "FrameRecord", "PerceivedSession", "perceive_session",
            "GeometryError", "STREAM_NAMES"]
 
-
-def __getattr__(name: str):
-    try:
-        module = _EXPORTS[name]
-    except KeyError:
-        raise AttributeError(f"module {__name__!r} has no attribute {name!r}") from None
-    value = getattr(import_module(f"{__name__}.{module}"), name)
-    globals()[name] = value
-    return value
-
-
-def __dir__():
-    return sorted(set(globals()) | set(__all__))
+__getattr__, __dir__ = lazy_exports(__name__, _EXPORTS)

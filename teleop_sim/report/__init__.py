@@ -11,21 +11,11 @@ The names below are imported on first use (PEP 562): the command line does not l
 
 from __future__ import annotations
 
-import importlib
+from teleop_sim.lazy_exports import lazy_exports
 
 #: Public name -> the module that defines it.
 _EXPORTS = {"build_report": "builder", "register": "command"}
 
 __all__ = list(_EXPORTS)
 
-
-def __getattr__(name: str):
-    if name not in _EXPORTS:
-        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-    value = getattr(importlib.import_module(f"{__name__}.{_EXPORTS[name]}"), name)
-    globals()[name] = value
-    return value
-
-
-def __dir__() -> list[str]:
-    return sorted({*globals(), *_EXPORTS})
+__getattr__, __dir__ = lazy_exports(__name__, _EXPORTS)
