@@ -166,8 +166,11 @@ def test_killing_evaluate_leaves_no_worker_process(world, tmp_path, signum):
     env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(REPO), os.environ.get("PYTHONPATH", "")])}
     cmd = [sys.executable, "-m", "teleop_sim.cli", "evaluate", str(world / "logs"), "--methods", "passthrough",
            "--noise-sweep", "--points", "60", "--assets", str(world / "assets"), "--workers", "2", "--out", str(out)]
+    # A non-interactive shell that runs the suite as a background job (as CI may) starts its children
+    # with SIGINT ignored, and Python keeps an inherited ignore; restore the default, as an
+    # interactive terminal has it, so that the SIGINT case tests the command and not the launcher.
     proc = subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                            start_new_session=True)
+                            start_new_session=True, preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     workers = []
     try:
         deadline = time.monotonic() + 120
