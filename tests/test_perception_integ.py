@@ -406,5 +406,8 @@ def test_sweep_and_report_over_an_empty_rendered_session_and_a_normal_one(tmp_pa
     s = t["sessions"].set_index("session")
     assert s.loc["empty", "n_updates"] == 0 and s.loc["empty", "n_missing"] == len(rooms[0].objects)
     assert s.loc["empty", "n_missed_perception"] == len(rooms[0].objects) and s.loc["empty", "fscore"] == 0.0
+    # nothing was sent, so its link statistics are complete (not reported as missing in the link table)
+    assert bool(s.loc["empty", "link_stats_complete"]) and s.loc["empty", "n_sent"] == 0
+    assert bool(s.loc["full", "link_stats_complete"]) and s.loc["full", "n_sent"] == s.loc["full", "n_updates"]
     assert set(t["updates"]["session"]) == {"full"} and len(t["objects"]) == len(rooms[0]) + len(rooms[1])
     assert "## Perception (the robot side)" in build_report(out, "e", tmp_path / "reports").read_text()

@@ -275,11 +275,14 @@ def load_session(path: str | Path) -> SessionData:
         raise EvaluationError(f"nothing usable in log {path}: no update could be read "
                               f"({problems} unreadable records)")
     missing = sum(1 for a in arrivals if a.wire_bytes < 0)
+    # An empty rendered session sent nothing, so its (zero) link statistics are complete; a log
+    # that has updates but no statistics at all (a foreign robot's, or one that lost them) is not.
+    has_stats = bool(stats) or (empty_by_perception and not arrivals)
     lost_chunks = reader.missing_counts() if hasattr(reader, "missing_counts") else None
     if lost_chunks is not None:  # the summary (CRC valid) says how many records there were
-        complete = missing == 0 and lost_chunks.get(LINK_STATS, 0) == 0 and bool(stats)
+        complete = missing == 0 and lost_chunks.get(LINK_STATS, 0) == 0 and has_stats
     else:  # without a summary, a damaged log may have lost statistics we cannot count
-        complete = missing == 0 and bool(stats) and not bool(_get(reader, "damaged", default=False))
+        complete = missing == 0 and has_stats and not bool(_get(reader, "damaged", default=False))
     truncated = bool(_get(reader, "truncated", default=False))
     if problems or truncated:
         kinds = ", ".join(f"{k}: {n}" for k, n in counts.items())
