@@ -21,13 +21,13 @@ from mcap.stream_reader import StreamReader
 
 from inc3d.assets import AssetDatabase
 from inc3d.datasets.fake import fake_scene
-from inc3d.graph import Box, PlacedObject
 from teleop_sim.evaluate import EvalConfig, evaluate_session, load_session
 from teleop_sim.link import LinkConfig
 from teleop_sim.link.streams import StreamSpec
 from teleop_sim.log import LogReader, topics
 from teleop_sim.record import SessionConfig, record_session
 from teleop_sim.robot import RobotConfig
+from received_box_generator import ReceivedBoxGenerator
 
 MAGIC = 8
 FOOTER = 1 + 8 + 20
@@ -234,7 +234,7 @@ def test_truncated_log_keeps_complete_chunks_and_reports_link_stats_missing(tmp_
     assert ses.n_link_stats == len(stats_seq)
     assert [a.wire_bytes < 0 for a in ses.arrivals] == [a.sequence not in stats_seq for a in ses.arrivals]
 
-    res = evaluate_session(ses, _Place(), "place", AssetDatabase([]), config=EvalConfig(n_points=20, warmup=False))
+    res = evaluate_session(ses, ReceivedBoxGenerator(), "place", AssetDatabase([]), config=EvalConfig(n_points=20, warmup=False))
     s = res.summary
     assert math.isnan(s["n_sent"]) and math.isnan(s["bandwidth_kbps"])  # missing, not zero
     assert s["link_stats_complete"] is False and s["n_link_stats_missing"] == n_missing
@@ -262,19 +262,3 @@ def test_report_link_table_leaves_incomplete_sessions_out_of_bandwidth_and_loss(
     assert row["link stats"] == "incomplete in 1 of 2 sessions"
 
 
-class _Place:
-    """Places every received object on its received box (test generator)."""
-
-    def __init__(self):
-        self._scene = {}
-
-    def reset(self, scene_id=None):
-        self._scene = {}
-
-    def apply(self, update):
-        out = [PlacedObject(o.id, o.cls, Box(o.box.centre, o.box.size, o.box.yaw), None) for o in update.new_objects]
-        self._scene.update({p.id: p for p in out})
-        return out
-
-    def scene(self):
-        return dict(self._scene)

@@ -13,11 +13,12 @@ import numpy as np
 import pytest
 
 from inc3d.assets import AssetDatabase
-from inc3d.graph import Box, IncrementalUpdate, PlacedObject, Relation, Scene, SceneObject
+from inc3d.graph import Box, IncrementalUpdate, Relation, Scene, SceneObject
 from teleop_sim.evaluate import Arrival, EvalConfig, SessionData, evaluate_session, load_session
 from teleop_sim.log import LogReader, SessionWriter, decode_update, encode_scene, encode_update, topics
 from teleop_sim.log.errors import BadMessageError, LogValueWarning
 from teleop_sim.log.values import LogLimits
+from received_box_generator import ReceivedBoxGenerator
 
 IDS = (41, 7, 19, 3, 88, 12)
 CLASSES = ("chair", "dining_table", "sofa", "lamp", "chair", "wardrobe")
@@ -188,7 +189,7 @@ def test_evaluator_counts_what_was_skipped_and_never_scores_it(tmp_path):
     msgs, kept, expected = _defects()
     with pytest.warns(UserWarning, match=r"bad_size: 2"):
         ses = load_session(_write(tmp_path / "v.mcap", msgs))
-    res = evaluate_session(ses, _Place(), "place", AssetDatabase([]), config=EvalConfig(n_points=10, warmup=False))
+    res = evaluate_session(ses, ReceivedBoxGenerator(), "place", AssetDatabase([]), config=EvalConfig(n_points=10, warmup=False))
     s = res.summary
     assert s["problems"] == len(expected)
     assert s["n_messages_refused"] == 3 and s["n_objects_skipped"] == 9 and s["n_relations_skipped"] == 5
@@ -212,26 +213,10 @@ def test_hand_built_session_screens_objects_outside_the_ground_truth():
     assert ses.problem_counts == {"redelivered_id": 1, "not_in_ground_truth": 1, "dangling_relation": 1}
 
 
-class _Place:
-    def __init__(self):
-        self._scene = {}
-
-    def reset(self, scene_id=None):
-        self._scene = {}
-
-    def apply(self, update):
-        out = [PlacedObject(o.id, o.cls, Box(o.box.centre, o.box.size, o.box.yaw), None) for o in update.new_objects]
-        self._scene.update({p.id: p for p in out})
-        return out
-
-    def scene(self):
-        return dict(self._scene)
-
-
 def test_summary_counters_are_zero_for_a_clean_session():
     gt = _gt()
     by = gt.object_by_id()
     ses = SessionData("s", gt, [Arrival(IncrementalUpdate("room-9", 0, [by[41]], []), 0, 5, 0)], sent=1)
-    s = evaluate_session(ses, _Place(), "place", AssetDatabase([]), config=EvalConfig(n_points=10, warmup=False)).summary
+    s = evaluate_session(ses, ReceivedBoxGenerator(), "place", AssetDatabase([]), config=EvalConfig(n_points=10, warmup=False)).summary
     assert (s["problems"], s["problem_kinds"], s["n_objects_skipped"]) == (0, "", 0)
     assert s["n_sent"] == 1 and s["link_stats_complete"] is True and not math.isnan(s["link_lost_fraction"])
