@@ -47,7 +47,7 @@ def main(argv=None) -> int:
     from teleop_sim.perception.camera import Intrinsics, camera_pose, sensor
     from teleop_sim.perception.geometry import build_room_geometry
     from teleop_sim.perception.render import DepthModel, EmbreeRenderer
-    from teleop_sim.perception.trajectory import build_trajectory, plan_viewpoints
+    from teleop_sim.perception.trajectory import build_trajectory, plan_stops
     from teleop_sim.perception.geometry import resolve_walls
     from teleop_sim.world.asset_library import build_asset_database
     from teleop_sim.world.rooms import generate_split
@@ -70,9 +70,10 @@ def main(argv=None) -> int:
         for scene in rooms:
             plan = plan_sequence(scene)
             rect, _, _ = resolve_walls(scene, cfg.walls, cfg.wall_margin_m)
-            vps = plan_viewpoints(scene, plan, rect, cfg.standoff_m, cfg.wall_clearance_m, cfg.object_clearance_m,
-                                  cfg.camera_height_m)
-            traj = build_trajectory(vps, plan.cluster_centres[plan.order], 0.5, cfg.turn_rate_dps,
+            vps, stop_cluster = plan_stops(scene, plan, rect, cfg.standoff_m, cfg.wall_clearance_m,
+                                           cfg.object_clearance_m, cfg.camera_height_m, cfg.far_side_min_radius_m,
+                                           cfg.far_side_min_separation_deg, cfg.far_side_min_objects)
+            traj = build_trajectory(vps, plan.cluster_centres[stop_cluster], 0.5, cfg.turn_rate_dps,
                                     cfg.pan_half_angle_deg, cfg.frame_rate_hz)
             r = EmbreeRenderer(build_room_geometry(scene, db, vps[0]))
             model = DepthModel(*cfg.ranges())

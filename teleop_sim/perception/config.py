@@ -51,6 +51,9 @@ class PerceptionConfig:
     standoff_m: float = 1.0  # viewpoint distance beyond the cluster's radius
     wall_clearance_m: float = 0.35  # viewpoints keep this from the walls
     object_clearance_m: float = 0.25  # viewpoints keep this from object footprints
+    far_side_min_radius_m: float | None = 1.0  # clusters at least this large (centre to farthest footprint corner) get a second stop on the far side; None = one stop per cluster
+    far_side_min_objects: int = 4  # ... and have at least this many objects standing below the camera (not hanging lamps)
+    far_side_min_separation_deg: float = 90.0  # the far-side stop must lie at least this angle about the cluster centre from the first stop, else none is added
     # -- depth sensor model (Nguyen et al. 2012, Kinect v1)
     min_range_m: float | None = None  # valid depth from this (None: the sensor's)
     max_range_m: float | None = None  # valid depth up to this (None: the sensor's)
@@ -107,6 +110,10 @@ class PerceptionConfig:
                      "drift_xy_m_per_sqrt_m", "drift_yaw_deg_per_sqrt_m", "association_margin_m",
                      "visibility_tolerance_m", "wall_margin_m"):
             _num(name, getattr(self, name), 0)
+        if self.far_side_min_radius_m is not None:
+            _num("far_side_min_radius_m", self.far_side_min_radius_m, 0)
+        _int("far_side_min_objects", self.far_side_min_objects, 1)
+        _num("far_side_min_separation_deg", self.far_side_min_separation_deg, 0, hi=180)
         for name in ("min_range_m", "max_range_m"):
             if getattr(self, name) is not None:
                 _num(name, getattr(self, name), 0, lo_open=True)

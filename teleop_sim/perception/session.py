@@ -31,7 +31,7 @@ from teleop_sim.perception.pose import drifted_poses
 from teleop_sim.perception.relations import causal_relations
 from teleop_sim.perception.render import DepthModel, EmbreeRenderer
 from teleop_sim.perception.segment import ConfusionModel, Visibility, segment_instances
-from teleop_sim.perception.trajectory import build_trajectory, plan_viewpoints
+from teleop_sim.perception.trajectory import build_trajectory, plan_stops
 
 STREAM_NAMES = ("rgbd_raw", "rgbd_compressed", "pointcloud")
 
@@ -253,12 +253,13 @@ def perceive_session(scene: Scene, assets, config: PerceptionConfig | None = Non
     spec = sensor(cfg.sensor)
     plan = plan if plan is not None else plan_sequence(scene, sequence_config)
     walls_rect, _, _ = resolve_walls(scene, cfg.walls, cfg.wall_margin_m)
-    viewpoints = plan_viewpoints(scene, plan, walls_rect, cfg.standoff_m, cfg.wall_clearance_m,
-                                 cfg.object_clearance_m, cfg.camera_height_m)
+    viewpoints, stop_cluster = plan_stops(scene, plan, walls_rect, cfg.standoff_m, cfg.wall_clearance_m,
+                                          cfg.object_clearance_m, cfg.camera_height_m, cfg.far_side_min_radius_m,
+                                          cfg.far_side_min_separation_deg, cfg.far_side_min_objects)
     geometry = build_room_geometry(scene, assets, viewpoints[0], cfg.walls, cfg.wall_margin_m, cfg.ceiling_height_m,
                                    cfg.door_width_m, cfg.door_height_m)
     warnings.extend(geometry.warnings)
-    targets = plan.cluster_centres[np.asarray(plan.order, dtype=np.int64)]
+    targets = plan.cluster_centres[stop_cluster]
     traj = build_trajectory(viewpoints, targets, rc.speed_mps, cfg.turn_rate_dps, cfg.pan_half_angle_deg,
                             cfg.frame_rate_hz)
     est_poses = drifted_poses(traj.poses, traj.travelled_m, cfg.drift_xy_m_per_sqrt_m,

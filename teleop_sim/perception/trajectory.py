@@ -73,37 +73,119 @@ def _footprint_clearance(points: np.ndarray, scene: Scene, max_bottom: float) ->
     return out
 
 
-def plan_viewpoints(scene: Scene, plan: SequencePlan, walls_rect: np.ndarray, standoff_m: float,
-                    wall_clearance_m: float, object_clearance_m: float, camera_height_m: float) -> np.ndarray:
-    """(K, 2) viewpoint of each cluster in plan order (see the module docstring)."""
-    objs = scene.object_by_id()
+def _cluster_candidates(scene: Scene, objs: dict, ids, centre: np.ndarray, walls_rect, standoff_m: float,
+                        wall_clearance_m: float, object_clearance_m: float, camera_height_m: float):
+    """Candidates of one cluster: ``(cand (24, 2), free (24,) bool, radius_m)`` of the first radius
+    factor with a free candidate, or ``(best (1, 2), [True], radius_m)`` (the candidate with the most
+    clearance over all radii) when none is free."""
     x0, y0, x1, y1 = (float(v) for v in walls_rect)
     angles = np.arange(N_DIRECTIONS) * (2 * math.pi / N_DIRECTIONS)
     unit = np.stack([np.cos(angles), np.sin(angles)], axis=1)
+    corners = np.concatenate([objs[i].box.footprint() for i in ids])
+    radius = float(np.max(np.linalg.norm(corners - centre, axis=1)))
+    best, best_clear = None, -np.inf
+    for f in STANDOFF_FACTORS:
+        cand = centre + unit * (radius + standoff_m * f)
+        wall = np.minimum.reduce([cand[:, 0] - x0, x1 - cand[:, 0], cand[:, 1] - y0, y1 - cand[:, 1]])
+        clear = np.minimum(wall - wall_clearance_m, _footprint_clearance(cand, scene, camera_height_m)
+                           - object_clearance_m)
+        free = clear >= 0
+        if free.any():
+            return cand, free, radius
+        k = int(np.argmax(clear))
+        if clear[k] > best_clear:
+            best, best_clear = cand[k], clear[k]
+    return best[None, :], np.array([True]), radius
+
+
+#: Far-side stops: candidate rings from this distance to the cluster centre (metres) ...
+FAR_SIDE_MIN_DISTANCE_M = 0.5
+#: ... outwards in steps of this (metres), up to radius + 2 standoff.
+FAR_SIDE_RING_STEP_M = 0.25
+#: Of the far-side candidates within this angle (radians) of the largest separation, the one
+#: with the most clearance is taken.
+FAR_SIDE_ANGLE_SLACK = math.radians(15.0)
+
+
+def _far_side_stop(scene: Scene, centre: np.ndarray, first: np.ndarray, radius: float, walls_rect,
+                   standoff_m: float, wall_clearance_m: float, object_clearance_m: float, camera_height_m: float,
+                   min_separation: float) -> np.ndarray | None:
+    """The second stop of a large cluster, or None.
+
+    Candidates lie on rings around ``centre`` at ``FAR_SIDE_MIN_DISTANCE_M`` to ``radius + 2
+    standoff_m`` (step ``FAR_SIDE_RING_STEP_M``), 24 directions each; rings inside the cluster's
+    radius are allowed (in a small dining room the circle beyond the chairs hits the walls, while
+    there is room beside the table's long side). Of the free candidates (same clearances as the
+    viewpoints), the largest angle about the centre from ``first`` (radians, at least
+    ``min_separation``) wins; within ``FAR_SIDE_ANGLE_SLACK`` of it, the most clearance.
+    """
+    x0, y0, x1, y1 = (float(v) for v in walls_rect)
+    angles = np.arange(N_DIRECTIONS) * (2 * math.pi / N_DIRECTIONS)
+    unit = np.stack([np.cos(angles), np.sin(angles)], axis=1)
+    dists = np.arange(FAR_SIDE_MIN_DISTANCE_M, radius + 2 * standoff_m + 1e-9, FAR_SIDE_RING_STEP_M)
+    cand = (centre + dists[:, None, None] * unit[None]).reshape(-1, 2)
+    wall = np.minimum.reduce([cand[:, 0] - x0, x1 - cand[:, 0], cand[:, 1] - y0, y1 - cand[:, 1]])
+    clear = np.minimum(wall - wall_clearance_m, _footprint_clearance(cand, scene, camera_height_m)
+                       - object_clearance_m)
+    a0 = math.atan2(first[1] - centre[1], first[0] - centre[0])
+    ang = np.arctan2(cand[:, 1] - centre[1], cand[:, 0] - centre[0])
+    sep = np.abs(np.asarray(wrap_angle(ang - a0), dtype=np.float64).reshape(-1))
+    ok = (clear >= 0) & (sep >= min_separation - 1e-9)
+    if not ok.any():
+        return None
+    top = float(sep[ok].max())
+    pick = ok & (sep >= top - FAR_SIDE_ANGLE_SLACK - 1e-9)
+    return cand[int(np.argmax(np.where(pick, clear, -np.inf)))]
+
+
+def plan_stops(scene: Scene, plan: SequencePlan, walls_rect: np.ndarray, standoff_m: float,
+               wall_clearance_m: float, object_clearance_m: float, camera_height_m: float,
+               far_side_min_radius_m: float | None = None,
+               far_side_min_separation_deg: float = 90.0,
+               far_side_min_objects: int = 1) -> tuple[np.ndarray, np.ndarray]:
+    """Stops of the walk: ``(stops (S, 2) metres, cluster (S,) int index into plan.clusters)``.
+
+    Each cluster gets its viewpoint (module docstring). A cluster whose radius (centre to the
+    farthest footprint corner, metres) is at least ``far_side_min_radius_m`` gets a second stop
+    on its far side (:func:`_far_side_stop`): the free candidate at the largest angle about the
+    centre from the first stop, if that angle is at least ``far_side_min_separation_deg``
+    (otherwise none), and if at least ``far_side_min_objects`` of its objects stand below the
+    camera (bottom < ``camera_height_m``; hanging lamps do not count: a single bed or sofa has no
+    far side worth the walk, a table with chairs does). ``None`` disables far-side stops (one stop per cluster). Deterministic: no
+    randomness, ties go to the lowest direction index.
+    """
+    objs = scene.object_by_id()
+    x0, y0, x1, y1 = (float(v) for v in walls_rect)
     prev = np.array([(x0 + x1) / 2, (y0 + y1) / 2])
-    out = []
+    stops, cluster = [], []
     for c in plan.order:
         ids = plan.clusters[int(c)]
         centre = plan.cluster_centres[int(c)]
-        corners = np.concatenate([objs[i].box.footprint() for i in ids])
-        radius = float(np.max(np.linalg.norm(corners - centre, axis=1)))
-        best, best_clear = None, -np.inf
-        for f in STANDOFF_FACTORS:
-            cand = centre + unit * (radius + standoff_m * f)
-            wall = np.minimum.reduce([cand[:, 0] - x0, x1 - cand[:, 0], cand[:, 1] - y0, y1 - cand[:, 1]])
-            clear = np.minimum(wall - wall_clearance_m, _footprint_clearance(cand, scene, camera_height_m)
-                               - object_clearance_m)
-            free = clear >= 0
-            if free.any():
-                d = np.linalg.norm(cand - prev, axis=1)
-                best = cand[int(np.argmin(np.where(free, d, np.inf)))]
-                break
-            k = int(np.argmax(clear))
-            if clear[k] > best_clear:
-                best, best_clear = cand[k], clear[k]
-        out.append(best)
-        prev = best
-    return np.asarray(out, dtype=np.float64).reshape(-1, 2)
+        cand, free, radius = _cluster_candidates(scene, objs, ids, centre, walls_rect, standoff_m,
+                                                 wall_clearance_m, object_clearance_m, camera_height_m)
+        d = np.linalg.norm(cand - prev, axis=1)
+        first = cand[int(np.argmin(np.where(free, d, np.inf)))]
+        stops.append(first)
+        cluster.append(int(c))
+        prev = first
+        n_standing = sum(1 for i in ids if objs[i].box.bottom < camera_height_m)
+        if (far_side_min_radius_m is not None and radius >= far_side_min_radius_m
+                and n_standing >= far_side_min_objects):
+            far = _far_side_stop(scene, centre, first, radius, walls_rect, standoff_m, wall_clearance_m,
+                                 object_clearance_m, camera_height_m, math.radians(far_side_min_separation_deg))
+            if far is not None:
+                stops.append(far)
+                cluster.append(int(c))
+                prev = far
+    return np.asarray(stops, dtype=np.float64).reshape(-1, 2), np.asarray(cluster, dtype=np.int64)
+
+
+def plan_viewpoints(scene: Scene, plan: SequencePlan, walls_rect: np.ndarray, standoff_m: float,
+                    wall_clearance_m: float, object_clearance_m: float, camera_height_m: float) -> np.ndarray:
+    """(K, 2) viewpoint of each cluster in plan order (see the module docstring; one stop per
+    cluster, :func:`plan_stops` without far-side stops)."""
+    return plan_stops(scene, plan, walls_rect, standoff_m, wall_clearance_m, object_clearance_m,
+                      camera_height_m)[0]
 
 
 def build_trajectory(viewpoints: np.ndarray, targets: np.ndarray, speed_mps: float, turn_rate_dps: float,
