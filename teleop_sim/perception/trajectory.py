@@ -102,9 +102,6 @@ def _cluster_candidates(scene: Scene, objs: dict, ids, centre: np.ndarray, walls
 FAR_SIDE_MIN_DISTANCE_M = 0.5
 #: ... outwards in steps of this (metres), up to radius + 2 standoff.
 FAR_SIDE_RING_STEP_M = 0.25
-#: Of the far-side candidates within this angle (radians) of the largest separation, the one
-#: with the most clearance is taken.
-FAR_SIDE_ANGLE_SLACK = math.radians(15.0)
 
 
 def _far_side_stop(scene: Scene, centre: np.ndarray, first: np.ndarray, radius: float, walls_rect,
@@ -116,8 +113,8 @@ def _far_side_stop(scene: Scene, centre: np.ndarray, first: np.ndarray, radius: 
     standoff_m`` (step ``FAR_SIDE_RING_STEP_M``), 24 directions each; rings inside the cluster's
     radius are allowed (in a small dining room the circle beyond the chairs hits the walls, while
     there is room beside the table's long side). Of the free candidates (same clearances as the
-    viewpoints), the largest angle about the centre from ``first`` (radians, at least
-    ``min_separation``) wins; within ``FAR_SIDE_ANGLE_SLACK`` of it, the most clearance.
+    viewpoints) at least ``min_separation`` (radians) about the centre from ``first``, the one
+    nearest to ``first`` (the shortest walk; ties: the lowest ring, then direction index).
     """
     x0, y0, x1, y1 = (float(v) for v in walls_rect)
     angles = np.arange(N_DIRECTIONS) * (2 * math.pi / N_DIRECTIONS)
@@ -133,9 +130,8 @@ def _far_side_stop(scene: Scene, centre: np.ndarray, first: np.ndarray, radius: 
     ok = (clear >= 0) & (sep >= min_separation - 1e-9)
     if not ok.any():
         return None
-    top = float(sep[ok].max())
-    pick = ok & (sep >= top - FAR_SIDE_ANGLE_SLACK - 1e-9)
-    return cand[int(np.argmax(np.where(pick, clear, -np.inf)))]
+    d = np.linalg.norm(cand - first, axis=1)
+    return cand[int(np.argmin(np.where(ok, d, np.inf)))]
 
 
 def plan_stops(scene: Scene, plan: SequencePlan, walls_rect: np.ndarray, standoff_m: float,
@@ -147,9 +143,8 @@ def plan_stops(scene: Scene, plan: SequencePlan, walls_rect: np.ndarray, standof
 
     Each cluster gets its viewpoint (module docstring). A cluster whose radius (centre to the
     farthest footprint corner, metres) is at least ``far_side_min_radius_m`` gets a second stop
-    on its far side (:func:`_far_side_stop`): the free candidate at the largest angle about the
-    centre from the first stop, if that angle is at least ``far_side_min_separation_deg``
-    (otherwise none), and if at least ``far_side_min_objects`` of its objects stand below the
+    on its far side (:func:`_far_side_stop`): the free candidate nearest to the first stop of
+    those at least ``far_side_min_separation_deg`` about the centre from it (none: no stop), and if at least ``far_side_min_objects`` of its objects stand below the
     camera (bottom < ``camera_height_m``; hanging lamps do not count: a single bed or sofa has no
     far side worth the walk, a table with chairs does). ``None`` disables far-side stops (one stop per cluster). Deterministic: no
     randomness, ties go to the lowest direction index.
