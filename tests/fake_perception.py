@@ -1,7 +1,8 @@
 """A hand-made stand-in of :mod:`teleop_sim.perception` for tests of the wiring around it.
 
-It has the pipeline's interface (``PerceptionConfig``, ``NodeDiagnostic``, ``FrameRecord``,
-``PerceivedSession``, ``perceive_session``) and builds a session whose perception outcome is
+It has the pipeline's interface: the real result types (``NodeDiagnostic``, ``FrameRecord``,
+``PerceivedSession``, ``GeometryError``, imported from the pipeline so the fake cannot drift from
+them), its own ``PerceptionConfig`` (the fake's knobs) and ``perceive_session``, which builds a session whose perception outcome is
 known exactly: the oracle robot's updates with the node ids renumbered by a seeded shuffle (robot
 ids are never the truth ids), one true object dropped (a miss), one false-positive node and one
 duplicate of an already emitted object added, so pairing tests can count each kind exactly.
@@ -10,16 +11,14 @@ duplicate of an already emitted object added, so pairing tests can count each ki
 from __future__ import annotations
 
 import dataclasses
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, replace
 
 import numpy as np
 
 from inc3d.graph import Box, IncrementalUpdate, Relation, SceneObject
+from teleop_sim.perception.geometry import GeometryError  # noqa: F401 - part of the interface the fake stands in for
+from teleop_sim.perception.session import FrameRecord, NodeDiagnostic, PerceivedSession
 from teleop_sim.robot import PerceptionNoise, Robot, SentUpdate
-
-
-class GeometryError(ValueError):
-    """A room whose geometry cannot be built (names the object)."""
 
 
 @dataclass
@@ -38,40 +37,6 @@ class PerceptionConfig:
 
     def to_dict(self) -> dict:
         return dataclasses.asdict(self)
-
-
-@dataclass
-class NodeDiagnostic:
-    node_id: int
-    true_id: int | None
-    true_class: str | None
-    est_class: str
-    visible_fraction: float
-    frames_seen: int
-    n_points: int
-    emit_frame: int
-    emit_time_ns: int
-
-
-@dataclass
-class FrameRecord:
-    index: int
-    time_ns: int
-    true_pose: tuple
-    est_pose: tuple
-    skipped: str | None
-
-
-@dataclass
-class PerceivedSession:
-    updates: list
-    diagnostics: list
-    frames: list
-    stream_frame_bytes: dict
-    stream_frame_times_ns: np.ndarray
-    counters: dict
-    sample_frame: dict
-    warnings: list = field(default_factory=list)
 
 
 def perceive_session(scene, assets, config=None, seed=0, robot_config=None, sequence_config=None, plan=None,
