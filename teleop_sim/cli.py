@@ -22,6 +22,7 @@ COMMAND_MODULES = [
     "teleop_sim.run",
     "teleop_sim.record",
     "teleop_sim.inspect",
+    "teleop_sim.perception_data",
 ]
 
 

@@ -37,6 +37,11 @@ def register(subparsers) -> None:
     p.add_argument("--absolute", action="store_true", help="decoders predict absolute boxes, not corrections")
     p.add_argument("--noise-scale", type=float, default=1.0,
                    help="multiply the default input noise (0: the paper's autoencoder)")
+    p.add_argument("--perceived", default="",
+                   help="train on the robot's perceived sequences in this directory (teleop-sim perceive) "
+                        "instead of augmented ground truth; the checkpoint is then for that robot")
+    p.add_argument("--perceived-jitter", type=float, default=0.0,
+                   help="with --perceived: extra input noise, this times the default noise, drawn each epoch (0: none)")
     p.add_argument("--ramp", type=float, default=CurriculumConfig.ramp_fraction,
                    help="curriculum: fraction of epochs until all steps are used")
     p.add_argument("--max-rooms", type=int, default=0, help="use at most this many training rooms (0: all)")
@@ -57,6 +62,8 @@ def run(args: argparse.Namespace) -> int:
     with bad_input():
         cfg = _config(args, base, s)
     check_input_path(cfg.data, "--data directory", kind="dir")
+    if cfg.perceived:
+        check_input_path(cfg.perceived, "--perceived directory", kind="dir")
     check_output_dir(cfg.out, "--out checkpoint directory")
     path = train_from_config(cfg)
     print(f"wrote {path}")
@@ -71,5 +78,6 @@ def _config(args: argparse.Namespace, base: InputNoiseConfig, s: float) -> Train
         out=args.out, lr=args.lr, batch_size=args.batch_size, weight_decay=args.weight_decay,
         model=ModelConfig(hidden_dim=args.hidden, num_layers=args.layers, residual=not args.absolute),
         loss=LossWeights(yaw_ce=args.yaw_ce, retrieval=args.retrieval, retrieval_tau=args.retrieval_tau), noise=noise, curriculum=CurriculumConfig(ramp_fraction=args.ramp), max_train_rooms=args.max_rooms, max_val_rooms=args.max_val_rooms,
+        perceived=args.perceived, perceived_jitter=args.perceived_jitter,
         max_minutes=args.max_minutes, num_threads=args.threads, progress=not args.no_progress,
     )

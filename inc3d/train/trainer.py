@@ -1,8 +1,16 @@
 """Training loop for the learned methods (Incremental3D, its ablation, Baseline 1, Baseline 2).
 
-Data: SG-FRONT split files + an asset database directory (``DIR/assets``). Each room becomes an
-incremental sequence (:func:`inc3d.datasets.sequences.build_sequence`); each epoch draws fresh
-robot-like inputs with :mod:`inc3d.train.augment` (targets are the ground truth).
+Data: SG-FRONT split files + an asset database directory (``DIR/assets``). Two sources of inputs:
+
+- *augmented truth* (default, ``TrainConfig.perceived`` empty): each room becomes an incremental
+  sequence (:func:`inc3d.datasets.sequences.build_sequence`); each epoch draws fresh robot-like
+  inputs with :mod:`inc3d.train.augment` (targets are the ground truth). Checkpoints trained so are
+  for the *oracle* robot (meta ``perception: "oracle"``).
+- *perceived sequences* (``TrainConfig.perceived`` = a directory of
+  :mod:`inc3d.datasets.perceived`): the updates a robot really sent for each training room,
+  targets its true objects; nodes that stand for no object take no loss. The inputs are the same
+  every epoch (one session per room) unless ``perceived_jitter`` > 0 scales extra augmentation
+  noise on top. Checkpoints carry the manifest's perception mode (``perception: "rendered"``).
 
 Regimes (from the method's :class:`inc3d.methods.MethodSpec`):
 
@@ -26,7 +34,7 @@ import json
 import math
 import os
 import time
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 from typing import Sequence
 
@@ -60,7 +68,9 @@ class TrainConfig:
     model: ModelConfig = field(default_factory=ModelConfig)  # its context is set from the method
     noise: InputNoiseConfig = field(default_factory=InputNoiseConfig)
     curriculum: CurriculumConfig = field(default_factory=CurriculumConfig)  # enabled set from the method
-    max_train_rooms: int = 0  # use at most this many training rooms (0: all)
+    perceived: str = ""  # directory of perceived sequences (inc3d.datasets.perceived); "" = augmented truth
+    perceived_jitter: float = 0.0  # with perceived inputs: scale of extra `noise` drawn on top each epoch (0: none)
+    max_train_rooms: int = 0  # use at most this many training rooms (0: all; per category for "all" + perceived)
     max_val_rooms: int = 0  # validate on at most this many validation rooms (0: all)
     max_minutes: float = 0.0  # stop after the epoch that passes this wall time (0: no limit)
     num_threads: int = 1  # torch CPU threads
@@ -75,6 +85,8 @@ class TrainConfig:
             raise ValueError(f"lr must be a finite number > 0, got {self.lr}")
         if not (math.isfinite(self.weight_decay) and self.weight_decay >= 0):
             raise ValueError(f"weight_decay must be a finite number >= 0, got {self.weight_decay}")
+        if not (math.isfinite(self.perceived_jitter) and self.perceived_jitter >= 0):
+            raise ValueError(f"perceived_jitter must be a finite number >= 0, got {self.perceived_jitter}")
         if self.batch_size < 1:
             raise ValueError(f"batch_size must be >= 1, got {self.batch_size}")
         if self.max_train_rooms < 0 or self.max_val_rooms < 0 or self.max_minutes < 0 or self.num_threads < 1:
@@ -96,7 +108,8 @@ class StepBatch:
 
     Attributes: ids (n,), relations, classes (n,) long, boxes_in/boxes_gt (n, 7), feats_in/feats_gt (n, D),
     assets_gt (n,) long index of the true asset within its class in an :class:`AssetTable`
-    (-1: unknown; all -1 without a table).
+    (-1: unknown; all -1 without a table), keep (n,) bool: the node takes a loss (False for a
+    perceived node that stands for no true object; None = all).
     """
 
     ids: list[int]
@@ -107,13 +120,16 @@ class StepBatch:
     boxes_gt: torch.Tensor
     feats_gt: torch.Tensor
     assets_gt: torch.Tensor | None = None
+    keep: torch.Tensor | None = None
 
 
 def to_steps(noisy: Sequence[IncrementalUpdate], truth: Sequence[IncrementalUpdate], vocab: Vocabulary,
-             feature_dim: int, table: AssetTable | None = None) -> list[StepBatch]:
+             feature_dim: int, table: AssetTable | None = None, ignore_ids: set[int] | frozenset = frozenset()
+             ) -> list[StepBatch]:
     """Pair noisy inputs with ground truth, step by step (objects must be in the same order).
 
     With ``table`` each step carries the ground-truth asset indices (for the retrieval loss).
+    Objects whose id is in ``ignore_ids`` take no loss (their ``keep`` is False).
     """
     out = []
     for u, g in zip(noisy, truth):
@@ -123,8 +139,10 @@ def to_steps(noisy: Sequence[IncrementalUpdate], truth: Sequence[IncrementalUpda
         _, bg, fg = objects_to_arrays(g.new_objects, vocab, feature_dim)
         a = table.targets(c, [o.asset_id for o in g.new_objects]) if table is not None else \
             torch.full((len(c),), -1, dtype=torch.long)
+        keep = torch.tensor([o.id not in ignore_ids for o in u.new_objects], dtype=torch.bool)
         out.append(StepBatch([o.id for o in u.new_objects], list(u.new_relations), torch.from_numpy(c),
-                             torch.from_numpy(b), torch.from_numpy(f), torch.from_numpy(bg), torch.from_numpy(fg), a))
+                             torch.from_numpy(b), torch.from_numpy(f), torch.from_numpy(bg), torch.from_numpy(fg), a,
+                             keep))
     return out
 
 
@@ -166,7 +184,8 @@ def run_batch(net: SceneGraphNet, seqs: Sequence[Sequence[StepBatch]], weights: 
 
     Each step encodes the new nodes of every scene that still has a step, in one local graph.
     Cache entries and CLS states are detached (no gradient into earlier steps). With
-    ``weights.retrieval > 0`` the retrieval cross-entropy is added (needs ``table``).
+    ``weights.retrieval > 0`` the retrieval cross-entropy is added (needs ``table``). Nodes whose
+    ``keep`` is False are encoded (they are part of the graph) but take no loss and no error.
     """
     if weights.retrieval > 0 and table is None:
         raise ValueError("the retrieval loss (weights.retrieval > 0) needs an AssetTable, got None")
@@ -184,12 +203,24 @@ def run_batch(net: SceneGraphNet, seqs: Sequence[Sequence[StepBatch]], weights: 
         p_boxes, p_feats, cls_out, aux = forward_step(net, steps, [caches[i] for i in active],
                                                       [cls_states[i] for i in active])
         gt_boxes = torch.cat([s.boxes_gt for s in steps])
+        gt_feats = torch.cat([s.feats_gt for s in steps])
+        classes = torch.cat([s.classes for s in steps])
+        assets_gt = torch.cat([s.assets_gt for s in steps])
+        if any(s.keep is not None and not bool(s.keep.all()) for s in steps):
+            keep = torch.cat([s.keep if s.keep is not None else torch.ones(len(s.ids), dtype=torch.bool)
+                              for s in steps])
+            p_boxes, p_feats, gt_boxes, gt_feats = p_boxes[keep], p_feats[keep], gt_boxes[keep], gt_feats[keep]
+            classes, assets_gt = classes[keep], assets_gt[keep]
+            aux = {k: v[keep] for k, v in aux.items()} if aux else aux
+        if cls_out is not None and net.uses_cls:
+            for j, i in enumerate(active):
+                cls_states[i] = cls_out[j].detach()
+        if gt_boxes.shape[0] == 0:
+            continue
         yaw_term = binned_yaw_loss(net.box_decoder, aux, gt_boxes[:, 6], weights.yaw_ce) if aux else None
-        loss, parts = total_loss(p_boxes, p_feats, gt_boxes, torch.cat([s.feats_gt for s in steps]), weights,
-                                 yaw_term)
+        loss, parts = total_loss(p_boxes, p_feats, gt_boxes, gt_feats, weights, yaw_term)
         if weights.retrieval > 0:
-            retr = retrieval_loss(p_feats, torch.cat([s.classes for s in steps]),
-                                  torch.cat([s.assets_gt for s in steps]), table, weights.retrieval_tau)
+            retr = retrieval_loss(p_feats, classes, assets_gt, table, weights.retrieval_tau)
             loss = loss + weights.retrieval * retr
             sums["retrieval"] += float(retr.detach()) * gt_boxes.shape[0]
         n = gt_boxes.shape[0]
@@ -200,9 +231,6 @@ def run_batch(net: SceneGraphNet, seqs: Sequence[Sequence[StepBatch]], weights: 
         if collect_errors:
             for key, v in box_errors(p_boxes.detach(), gt_boxes).items():
                 sums[key] += float(v.sum())
-        if net.uses_cls:
-            for j, i in enumerate(active):
-                cls_states[i] = cls_out[j].detach()
     if total is None:
         return torch.zeros(()), 0, sums
     return total / nodes, nodes, sums
@@ -225,12 +253,17 @@ class Trainer:
         log_path: CSV file rewritten after every epoch with the loss log (None: no file).
         assets: the :class:`inc3d.assets.AssetDatabase` (needed by the retrieval loss,
             ``config.loss.retrieval > 0``; the scenes' objects carry their ``asset_id``).
+        pairs: perceived inputs, scene id -> :class:`inc3d.datasets.perceived.TrainingPair`
+            (:func:`inc3d.datasets.perceived.training_pairs`). With pairs, every training and
+            validation scene must have one; the robot's updates are the inputs (plus
+            ``config.perceived_jitter`` times ``config.noise`` on training inputs), the pairs'
+            targets the targets.
     """
 
     def __init__(self, config: TrainConfig, train_scenes: Sequence[Scene], val_scenes: Sequence[Scene],
                  feature_dim: int, vocab: Vocabulary = DEFAULT_VOCABULARY,
                  sequences: dict[str, list[IncrementalUpdate]] | None = None,
-                 log_path: str | os.PathLike | None = None, assets=None):
+                 log_path: str | os.PathLike | None = None, assets=None, pairs: dict | None = None):
         from inc3d.methods import method_spec
 
         self.log_path = log_path
@@ -251,8 +284,23 @@ class Trainer:
         self.model_config = ModelConfig(**{**config.model.to_dict(), "context": self.spec.context})
         self.curriculum = CurriculumConfig(**{**config.curriculum.to_dict(), "enabled": self.spec.curriculum})
         self.stats = NormStats.from_scenes(train_scenes, feature_dim)
-        self.train_seqs = [self._sequence(s, sequences) for s in train_scenes]
-        self.val_seqs = [self._sequence(s, sequences) for s in val_scenes]
+        self.pairs = pairs
+        if pairs is not None:
+            missing = [s.scene_id for s in list(train_scenes) + list(val_scenes) if s.scene_id not in pairs]
+            if missing:
+                raise ValueError(f"{len(missing)} scenes have no perceived sequence, e.g. {missing[:3]}")
+            self.train_seqs = [pairs[s.scene_id].targets for s in train_scenes]
+            self.val_seqs = [pairs[s.scene_id].targets for s in val_scenes]
+            self.train_inputs = [pairs[s.scene_id].inputs for s in train_scenes]
+            self.val_inputs = [pairs[s.scene_id].inputs for s in val_scenes]
+            self.train_ignore = [pairs[s.scene_id].ignore_ids for s in train_scenes]
+            self.val_ignore = [pairs[s.scene_id].ignore_ids for s in val_scenes]
+        else:
+            self.train_seqs = [self._sequence(s, sequences) for s in train_scenes]
+            self.val_seqs = [self._sequence(s, sequences) for s in val_scenes]
+            self.train_inputs = self.val_inputs = None
+            self.train_ignore = [frozenset()] * len(self.train_seqs)
+            self.val_ignore = [frozenset()] * len(self.val_seqs)
         torch.manual_seed(config.seed)
         self.net = SceneGraphNet(self.model_config, vocab, feature_dim, self.stats)
         if config.weight_decay:
@@ -278,25 +326,37 @@ class Trainer:
             seqs = []
             for i in idx:
                 truth = self.train_seqs[i]
-                noisy = perturb_sequence(truth, cfg.noise, seed=int(rng.integers(2**31)))
+                noisy = self._train_input(i, int(rng.integers(2**31)))
                 if self.spec.regime == "full":
                     k = int(rng.integers(1, len(truth) + 1))
                     truth, noisy = _full_graph_sample(truth, k), _full_graph_sample(noisy, k)
                 else:
                     truth, noisy = merge_steps(truth, n_steps), merge_steps(noisy, n_steps)
-                seqs.append(to_steps(noisy, truth, self.vocab, self.feature_dim, self.table))
+                seqs.append(to_steps(noisy, truth, self.vocab, self.feature_dim, self.table, self.train_ignore[i]))
             batches.append(seqs)
         return batches
+
+    def _train_input(self, i: int, seed: int) -> list[IncrementalUpdate]:
+        """The inputs of training sequence ``i`` for one epoch (see the class docstring)."""
+        if self.train_inputs is None:
+            return perturb_sequence(self.train_seqs[i], self.config.noise, seed=seed)
+        if self.config.perceived_jitter > 0:
+            j, n = self.config.perceived_jitter, self.config.noise
+            scaled = replace(n, position_sigma=n.position_sigma * j, size_sigma=n.size_sigma * j,
+                              yaw_sigma_deg=n.yaw_sigma_deg * j, descriptor_sigma=n.descriptor_sigma * j)
+            return perturb_sequence(self.train_inputs[i], scaled, seed=seed)
+        return self.train_inputs[i]
 
     def _val_batches(self) -> list[list[list[StepBatch]]]:
         if not hasattr(self, "_val_cache"):
             rng = np.random.default_rng([self.config.seed + 1])
             seqs = []
-            for truth in self.val_seqs:
-                noisy = perturb_sequence(truth, self.config.noise, seed=int(rng.integers(2**31)))
+            for i, truth in enumerate(self.val_seqs):
+                noisy = perturb_sequence(truth, self.config.noise, seed=int(rng.integers(2**31))) \
+                    if self.val_inputs is None else self.val_inputs[i]
                 if self.spec.regime == "full":
                     truth, noisy = _full_graph_sample(truth, len(truth)), _full_graph_sample(noisy, len(noisy))
-                seqs.append(to_steps(noisy, truth, self.vocab, self.feature_dim, self.table))
+                seqs.append(to_steps(noisy, truth, self.vocab, self.feature_dim, self.table, self.val_ignore[i]))
             bs = self.config.batch_size
             self._val_cache = [seqs[i:i + bs] for i in range(0, len(seqs), bs)]
         return self._val_cache
@@ -373,8 +433,37 @@ def write_log(path: str | os.PathLike, history: list[dict]) -> Path:
     return path
 
 
+#: The categories an ``all`` model is trained on from perceived sequences (their union).
+PERCEIVED_ALL_CATEGORIES = ("bedroom", "livingroom", "diningroom")
+
+
+def _perceived_split(config: TrainConfig, assets, split: str, limit: int) -> tuple[list[Scene], dict, str, list[str]]:
+    """The scenes of one split that have perceived sequences, their pairs, the perception mode and
+    the problems met (damaged lines, rooms without a scene). ``all`` = the union of
+    :data:`PERCEIVED_ALL_CATEGORIES`, ``limit`` rooms of each."""
+    from inc3d.datasets.perceived import read_perceived, training_pairs
+    from inc3d.datasets.sgfront import load_split
+
+    cats = PERCEIVED_ALL_CATEGORIES if config.category == "all" else (config.category,)
+    scenes, pairs, modes, problems = [], {}, set(), []
+    for c in cats:
+        sp = read_perceived(config.perceived, c, split)
+        modes.add(sp.perception)
+        truth = load_split(config.data, c, split, assets)
+        got, probs = training_pairs(sp.rooms, truth)
+        problems += sp.problems + probs
+        chosen = [s for s in truth if s.scene_id in got]
+        if limit:
+            chosen = chosen[:limit]
+        scenes += chosen
+        pairs.update({s.scene_id: got[s.scene_id] for s in chosen})
+    return scenes, pairs, "/".join(sorted(modes)), problems
+
+
 def train_from_config(config: TrainConfig) -> Path:
-    """Load ``config.data``, train, and write ``{out}/{method}-{category}.pt`` and ``.log.csv``."""
+    """Load ``config.data`` (and ``config.perceived``), train, and write ``{out}/{method}-{category}.pt``,
+    ``.log.csv`` and ``.log.json``. The checkpoint's meta ``perception`` names the robot its inputs
+    came from: ``oracle`` for augmented truth, the perceived sequences' mode (``rendered``) otherwise."""
     from inc3d.assets import AssetDatabase
     from inc3d.datasets.sgfront import load_split
     from inc3d.methods import checkpoint_path
@@ -382,17 +471,32 @@ def train_from_config(config: TrainConfig) -> Path:
 
     data = Path(config.data)
     assets = AssetDatabase.load(data / "assets")
-    train = load_split(data, config.category, "train", assets)
-    val = load_split(data, config.category, "val", assets)
-    if config.max_train_rooms:
-        train = train[:config.max_train_rooms]
-    if config.max_val_rooms:
-        val = val[:config.max_val_rooms]
+    pairs, problems = None, []
+    if config.perceived:
+        train, pairs, perception, problems = _perceived_split(config, assets, "train", config.max_train_rooms)
+        val, val_pairs, val_mode, val_problems = _perceived_split(config, assets, "val", config.max_val_rooms)
+        if val_mode != perception:
+            raise ValueError(f"{config.perceived}: train sequences come from perception {perception!r}, "
+                             f"val sequences from {val_mode!r}")
+        pairs.update(val_pairs)
+        problems += val_problems
+        for p in problems[:20]:
+            print(f"inc3d train: {p}")
+    else:
+        perception = "oracle"
+        train = load_split(data, config.category, "train", assets)
+        val = load_split(data, config.category, "val", assets)
+        if config.max_train_rooms:
+            train = train[:config.max_train_rooms]
+        if config.max_val_rooms:
+            val = val[:config.max_val_rooms]
     path = checkpoint_path(config.out, config.method, config.category)
     path.parent.mkdir(parents=True, exist_ok=True)
-    trainer = Trainer(config, train, val, assets.feature_dim, log_path=path.with_suffix(".log.csv"), assets=assets)
+    trainer = Trainer(config, train, val, assets.feature_dim, log_path=path.with_suffix(".log.csv"), assets=assets,
+                      pairs=pairs)
     net, history = trainer.fit()
-    meta = {**config.to_dict(), "best_epoch": trainer.best_epoch, "train_rooms": len(train), "val_rooms": len(val)}
+    meta = {**config.to_dict(), "best_epoch": trainer.best_epoch, "train_rooms": len(train), "val_rooms": len(val),
+            "perception": perception, "data_problems": len(problems)}
     save_checkpoint(path, net, config.method, config.category, trainer.stats, meta, history)
     write_log(path.with_suffix(".log.csv"), history)
     (path.with_suffix(".log.json")).write_text(json.dumps({"config": meta, "history": history}, indent=1))
