@@ -18,6 +18,7 @@ COMMAND_MODULES = [
     "teleop_sim.world.command",
     "teleop_sim.evaluate.command",
     "teleop_sim.evaluate.score",
+    "teleop_sim.evaluate.graph_use",
     "teleop_sim.report.command",
     "teleop_sim.run",
     "teleop_sim.record",

@@ -14,6 +14,9 @@ Stages (each resumable: existing logs and finished evaluation units are kept):
 3. **evaluate**: every method of ``methods`` on the default-link logs; ``other_link_methods`` on
    the other links' logs; every method on the stress logs; the noise sweep (every Appendix A.2 kind at every ``noise_rates`` rate)
    of ``noise_method`` on the first ``noise_sessions`` rooms per category; into ``WORK/results``.
+   **graph_use**: the graph ablations of :mod:`teleop_sim.evaluate.graph_use` (edges / context
+   removed at test time, identical siblings apart) on the first ``graph_use_sessions`` default-link
+   rooms per category (no meshes sampled: ~0.15 s per session for the four learned methods).
    A trained method whose checkpoint (``{method}-{category}.pt`` or ``{method}-all.pt``) is
    missing is skipped with a message, and the report says so.
 4. **report**: ``REPORTS/NAME/README.md`` (``reports/default`` by default), Tables 1-5 on the
@@ -72,6 +75,8 @@ class RunConfig:
         noise_sessions: rooms per category in the noise sweep.
         noise_rates: rates of every noise kind.
         n_points: surface points per object (CD, F-score).
+        graph_use_sessions: default-link rooms per category replayed with the graph ablations
+            (``teleop-sim graph-use``; 0 = none).
         seed: rooms, sessions and noise seed.
         asset_seed: procedural asset library seed.
         work_dir: logs, assets and results go here.
@@ -98,6 +103,7 @@ class RunConfig:
     noise_sessions: int = 30  # rooms per category in the noise sweep
     noise_rates: tuple[float, ...] = PAPER_NOISE_RATES  # rates of each noise kind
     n_points: int = 1000  # surface points per object
+    graph_use_sessions: int = 60  # rooms per category with the graph ablations (cheap: no meshes)
     seed: int = 0  # rooms / sessions / noise seed
     asset_seed: int = 0  # procedural asset library seed
     work_dir: str = "out/run"  # logs, assets, results
@@ -118,7 +124,8 @@ class RunConfig:
         for name in (self.link, *self.other_links):
             if name not in LINKS:
                 raise ValueError(f"unknown link {name!r}; expected one of: {', '.join(LINKS)}")
-        for k in ("sessions_per_category", "sessions_per_other_link", "noise_sessions", "n_points"):
+        for k in ("sessions_per_category", "sessions_per_other_link", "noise_sessions", "n_points",
+                  "graph_use_sessions"):
             v = getattr(self, k)
             if not isinstance(v, int) or v < (1 if k in ("sessions_per_category", "n_points") else 0):
                 raise ValueError(f"{k} must be an integer >= {1 if k in ('sessions_per_category', 'n_points') else 0}, "
@@ -223,7 +230,7 @@ def run_job(config: RunConfig, progress: bool = True) -> dict:
     say(f"[run] world: {len(assets)} assets, {sum(map(len, rooms.values()))} rooms ({stages['world']:.1f} s)")
 
     t = time.perf_counter()
-    jobs, main_logs, other_logs, noise_logs, stress_logs, fox_logs = [], [], [], [], [], []
+    jobs, main_logs, other_logs, noise_logs, stress_logs, fox_logs, graph_logs = [], [], [], [], [], [], []
     for ci, c in enumerate(config.categories):
         for i, scene in enumerate(rooms[c]):
             mode = config.perception
@@ -233,6 +240,8 @@ def run_job(config: RunConfig, progress: bool = True) -> dict:
                 fox_logs.append(str(path))
             if i < config.noise_sessions:
                 noise_logs.append(str(path))
+            if i < config.graph_use_sessions:
+                graph_logs.append(str(path))
             jobs.append((scene, path, config.link, _session_seed(config.seed, ci, i, 0), str(assets_dir), 0.0, mode))
             if i < config.sessions_per_other_link:
                 for li, link in enumerate(config.other_links, start=1):
@@ -292,6 +301,15 @@ def run_job(config: RunConfig, progress: bool = True) -> dict:
     stages["noise_sweep"] = time.perf_counter() - t
     say(f"[run] noise sweep: {len(noise_logs)} sessions x {len(NOISE_TYPES) * len(config.noise_rates)} settings "
         f"({stages['noise_sweep']:.1f} s)")
+
+    t = time.perf_counter()
+    if graph_logs:
+        from inc3d.methods.ablation import learned_methods
+        from teleop_sim.evaluate.graph_use import run_graph_use
+        learned = [m for m in methods if m in learned_methods()]
+        run_graph_use(graph_logs, results, learned, config.checkpoint_dir, str(assets_dir))
+    stages["graph_use"] = time.perf_counter() - t
+    say(f"[run] graph use: {len(graph_logs)} sessions ({stages['graph_use']:.1f} s)")
 
     record = {"config": asdict(config), "quick": config.quick, "default_link": config.link,
               "methods": methods, "skipped_methods": skipped, "failed_units": failed, "stages_s": stages,

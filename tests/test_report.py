@@ -91,3 +91,27 @@ def test_markdown_formatting():
     import pandas as pd
     md = tables.markdown(pd.DataFrame({"a": ["x", "y"], "b": [1.23456, np.nan], "c": [3, 4]}), 2)
     assert md.splitlines() == ["| a | b | c |", "|---|---|---|", "| x | 1.23 | 3 |", "| y | – | 4 |"]
+
+
+def test_graph_use_section_written_when_the_data_is_there(results, tmp_path):
+    import shutil
+
+    import pandas as pd
+
+    from teleop_sim.evaluate.graph_use import GRAPH_USE_FILE, GRAPH_USE_JOB, measure_session
+    from teleop_sim.evaluate.sweep import load_units
+    from test_evaluate import Passthrough as Fake
+
+    assert "## Graph use" not in build_report(results, "nogu", reports_root=tmp_path).read_text()
+    res = tmp_path / "res"
+    shutil.copytree(results, res)
+    session = _session(sid="r0")
+    rows, _ = measure_session(session, ["incremental3d"], lambda m: Fake(ASSETS),
+                              modes_of=lambda m: ["full", "no_edges"])
+    pd.DataFrame(rows).to_parquet(res / GRAPH_USE_FILE)
+    (res / GRAPH_USE_JOB).write_text(json.dumps({"checkpoint_dir": "/x/oracle", "elapsed_s": 1.0}))
+    text = build_report(res, "gu", reports_root=tmp_path).read_text()
+    assert "## Graph use: edges and context removed at test time" in text and "1 sessions (oracle 1)" in text
+    assert "| Incremental3D | no edges | 5 |" in text and "ground-truth grouping" in text
+    assert "| Passthrough (robot estimates) | no sibling |" in text
+    assert len(load_units(res)) == len(load_units(results))

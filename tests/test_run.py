@@ -4,6 +4,7 @@ import json
 import re
 from pathlib import Path
 
+import pandas as pd
 import pytest
 
 from teleop_sim.cli import main as cli_main
@@ -25,7 +26,8 @@ def test_quick_run_writes_logs_results_and_report(quick):
     # 2 rooms on the default link, 1 on wifi, 1 in stress mode on the default link
     assert len(list((work / "logs").glob("*.mcap"))) == 4
     assert "passthrough" in record["methods"] and not record["failed_units"]
-    assert set(record["stages_s"]) == {"world", "record", "evaluate", "evaluate_links", "noise_sweep", "report"}
+    assert set(record["stages_s"]) == {"world", "record", "evaluate", "evaluate_links", "noise_sweep", "graph_use",
+                                      "report"}
     run = json.loads((work / "results" / "run.json").read_text())
     assert run["elapsed_s"] == record["elapsed_s"] and run["default_link"] == "verizon-lte-up"
     units = list((work / "results" / "units").iterdir())
@@ -35,8 +37,13 @@ def test_quick_run_writes_logs_results_and_report(quick):
     assert len(units) == 3 * len(record["methods"]) + n_other + 8
     text = Path(record["report"]).read_text()
     for title in ("Table 1", "Table 2", "Table 3", "Table 5", "Perception (the robot side)", "Link comparison",
-                  "Stress test", "Provenance"):
+                  "Stress test", "Provenance", "Graph use: edges and context removed at test time"):
         assert f"## {title}" in text
+    # the graph ablations ran on the default-link sessions with the packaged checkpoints
+    gu = pd.read_parquet(work / "results" / "graph_use.parquet")
+    assert set(gu["session"]) == {Path(p).stem for p in (work / "logs").glob("*__verizon-lte-up__rendered.mcap")}
+    assert {"full", "no_edges", "no_context"} <= set(gu["mode"]) and "sibling_mean" in set(gu["method"])
+    assert "| Baseline 2 (local only) | no context | n/a |" in text
     # the default robot is the rendered one: its section, its frames, its measured streams
     assert record["config"]["perception"] == "rendered" and all(p.name.endswith("__rendered.mcap")
                                                                for p in (work / "logs").glob("*.mcap"))

@@ -110,6 +110,9 @@ def build_report(results_dir: str | os.PathLike, name: str, reports_root: str | 
                           "missing object (lost on the link, or never emitted by the robot's perception) counts as "
                           "one point at its GT centre and F-score 0."))
     parts.append(_section("Table 4: curriculum ablation", tables.markdown(tables.curriculum_table(objects), 3)))
+    graph_use = graph_use_section(results_dir)
+    if graph_use:
+        parts.append(graph_use)
 
     swept = sessions[sessions["noise"] != "none"]["method"].unique().tolist()
     nm = noise_method if noise_method in swept else (swept[0] if swept else noise_method)
@@ -189,6 +192,31 @@ def build_report(results_dir: str | os.PathLike, name: str, reports_root: str | 
     return readme
 
 
+def graph_use_section(results_dir) -> str:
+    """The "Graph use" section from ``graph_use.parquet`` (``teleop-sim graph-use``), or "" when
+    the results directory has none (docs/evaluation.md, "Graph use")."""
+    from teleop_sim.evaluate.graph_use import markdown_tables, read_graph_use
+
+    rows, job = read_graph_use(results_dir)
+    if rows is None or rows.empty:
+        return ""
+    n = rows["session"].nunique()
+    modes = ", ".join(f"{k} {v}" for k, v in sorted(rows.groupby("perception")["session"].nunique().items()))
+    where = (f"{n} sessions ({modes}), checkpoints `{Path(str(job.get('checkpoint_dir', '?'))).name}`"
+             + (f", {job['elapsed_s']:.0f} s" if "elapsed_s" in job else ""))
+    note = (f"Measured by `teleop-sim graph-use` on {where}: each session replayed noise-free through the same "
+            "checkpoint with every relation removed from every update (`no edges`), or without the global "
+            "context (`no context`: no CLS node and E_g = 0, as Baseline 2 runs a network; Baseline 1: its mean "
+            "context set to 0; Baseline 2 has none). Final scene, objects paired with the truth as in Table 2 "
+            "(missed objects left out). Deltas are ablated minus full (positive = worse for errors); |Δcentre| and "
+            "|Δsize| are the mean change of the predicted boxes per object, which shows whether the output depends "
+            "on the graph even where the mean error does not move. An identical sibling is another object of the "
+            "same room with the same class and asset in the ground truth; the last row averages the robot's own "
+            "size estimates over each set of identical siblings using the **ground-truth grouping**, which no "
+            "method is given: an upper bound of what such relations could give.")
+    return _section("Graph use: edges and context removed at test time", markdown_tables(rows), note)
+
+
 def accuracy_absent_note(sessions) -> str:
     """The report's note on sessions whose logs carry no ground truth (empty when there are none)."""
     if "accuracy" not in sessions:
@@ -210,7 +238,7 @@ JOB_LINE_PREFIX = "**The job (`teleop-sim run"
 def job_line(run: dict) -> str:
     """The report's line on the job's wall time, from ``run.json``."""
     stages = run.get("stages_s", {})
-    order = ["world", "record", "evaluate", "evaluate_links", "noise_sweep", "report"]
+    order = ["world", "record", "evaluate", "evaluate_links", "noise_sweep", "graph_use", "report"]
     names = [k for k in order if k in stages] + [k for k in stages if k not in order]
     scope = "" if "report" in stages else " up to this report"
     return (f"{JOB_LINE_PREFIX}{' --quick' if run.get('quick') else ''}`) took "
