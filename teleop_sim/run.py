@@ -14,8 +14,12 @@ Stages (each resumable: existing logs and finished evaluation units are kept):
 3. **evaluate**: every method of ``methods`` on the default-link logs; ``other_link_methods`` on
    the other links' logs; every method on the stress logs; the noise sweep (every Appendix A.2 kind at every ``noise_rates`` rate)
    of ``noise_method`` on the first ``noise_sessions`` rooms per category; into ``WORK/results``.
-   A trained method whose checkpoint (``{method}-{category}.pt`` or ``{method}-all.pt``) is
-   missing is skipped with a message, and the report says so.
+   Trained methods use the checkpoint set of ``perception`` (the ``rendered`` set for the rendered
+   robot, the ``oracle`` set for the oracle one; :mod:`teleop_sim.evaluate.checkpoint_sets`) unless
+   ``checkpoint_dir`` names one, whose checkpoints must then be trained for ``perception`` (unless
+   ``allow_perception_mismatch``). A trained method whose checkpoint (``{method}-{category}.pt`` or
+   ``{method}-all.pt``) is missing, or whose set is not installed, is skipped with a message, and
+   the report says so.
 4. **report**: ``REPORTS/NAME/README.md`` (``reports/default`` by default), Tables 1-5 on the
    default link, the link table over all links.
 
@@ -36,7 +40,7 @@ from pathlib import Path
 import numpy as np
 
 from inc3d.noise import NOISE_TYPES, PAPER_NOISE_RATES, NoiseConfig
-from teleop_sim.resources import DEFAULT_CHECKPOINT_SET, checkpoint_dir
+from teleop_sim.resources import CHECKPOINT_SETS, checkpoint_dir, checkpoint_set_for
 
 #: Links the job can record over, by name. LTE/3G: mahimahi uplink traces plus a base one-way
 #: delay; wifi: a netem-like 20 Mbit/s link with 1 % packet loss and a reliable transport;
@@ -76,8 +80,10 @@ class RunConfig:
         asset_seed: procedural asset library seed.
         work_dir: logs, assets and results go here.
         reports_root / report_name: the report goes to ``reports_root/report_name``.
-        checkpoint_dir: trained methods' checkpoints (default: the packaged set
-            :data:`~teleop_sim.resources.DEFAULT_CHECKPOINT_SET`, :func:`teleop_sim.resources.checkpoint_dir`).
+        checkpoint_dir: trained methods' checkpoints; None (default): the set of ``perception``
+            (:func:`checkpoint_dir_for`).
+        allow_perception_mismatch: evaluate with a ``checkpoint_dir`` whose checkpoints were trained
+            for the other robot (else refused).
         workers: local worker processes (None: one per CPU).
         timing_workers: worker processes of the default-link sweep whose compute times fill Table 1.
         foxglove: write ``WORK/results/foxglove/<session>__<method>.mcap`` for the first room of
@@ -103,12 +109,13 @@ class RunConfig:
     work_dir: str = "out/run"  # logs, assets, results
     reports_root: str = "reports"  # parent of reports
     report_name: str = "default"  # report directory name
-    checkpoint_dir: str = field(default_factory=lambda: str(checkpoint_dir()))  # trained methods (packaged set)
+    checkpoint_dir: str | None = None  # trained methods; None: the checkpoint set of `perception`
     workers: int | None = None  # local processes (None = CPU count)
     timing_workers: int = 1  # processes for the default-link sweep that Table 1 times (1 = no self-contention)
     foxglove: bool = True  # Foxglove MCAP of the first room of each category, every method
     perception: str = "rendered"  # the robot: rendered (Algorithm 2 on rendered RGB-D) or oracle (true boxes + noise)
     quick: bool = False  # the tiny variant
+    allow_perception_mismatch: bool = False  # checkpoint_dir trained for the other robot: evaluate anyway
 
     def __post_init__(self):
         from teleop_sim.world.rooms import CATEGORIES
@@ -177,21 +184,53 @@ def _session_seed(seed: int, *parts: int) -> int:
     return int(np.random.SeedSequence([int(seed), *map(int, parts)]).generate_state(1, dtype=np.uint32)[0])
 
 
-def available_methods(methods, categories, checkpoint_dir) -> tuple[list[str], dict[str, str]]:
-    """Methods that can run for every category, and why the others cannot."""
+def checkpoint_dir_for(config: RunConfig) -> tuple[str, str | None]:
+    """(checkpoint directory, set name or None) of a job: ``config.checkpoint_dir`` (a set name
+    stands for its directory), else the set of ``config.perception``'s directory (present or not)."""
+    from teleop_sim.evaluate.checkpoint_sets import resolve_checkpoints_arg
+    from teleop_sim.resources import checkpoint_set_of_dir
+
+    if config.checkpoint_dir is not None:
+        d = os.path.abspath(resolve_checkpoints_arg(config.checkpoint_dir))
+        return d, checkpoint_set_of_dir(d)
+    name = checkpoint_set_for(config.perception)
+    return os.path.abspath(checkpoint_dir(name)), name
+
+
+def available_methods(methods, categories, checkpoint_dir, perception: str | None = None,
+                      allow_mismatch: bool = True, set_name: str | None = None) -> tuple[list[str], dict[str, str]]:
+    """Methods that can run for every category, and why the others cannot.
+
+    With ``perception`` and not ``allow_mismatch``, a checkpoint trained for the other robot raises
+    ValueError (:func:`teleop_sim.evaluate.checkpoint_sets.perception_mismatch`'s message).
+    """
     from inc3d.methods import METHODS, checkpoint_path
+    from inc3d.methods.incremental3d import resolve_checkpoint
     ok, skipped = [], {}
     for m in methods:
         if m not in METHODS:
             skipped[m] = f"unknown method (known: {', '.join(METHODS)})"
             continue
         if getattr(METHODS[m], "trainable", False):
+            if not Path(checkpoint_dir).is_dir():
+                skipped[m] = (f"no checkpoint set {set_name!r} installed (no directory {checkpoint_dir}); train it "
+                              f"(docs/model.md) or pass --checkpoints" if set_name else
+                              f"no checkpoint directory {checkpoint_dir}")
+                continue
             missing = [c for c in categories if not checkpoint_path(checkpoint_dir, m, c).is_file()
                        and not checkpoint_path(checkpoint_dir, m, "all").is_file()]
             if missing:
                 skipped[m] = (f"no checkpoint {checkpoint_path(checkpoint_dir, m, missing[0])} "
                               f"(nor {m}-all.pt); train it with `inc3d train`")
                 continue
+            if perception is not None and not allow_mismatch:
+                from teleop_sim.evaluate.checkpoint_sets import CheckpointChoice, perception_mismatch
+                choice = CheckpointChoice(str(checkpoint_dir), set_name, perception, True)
+                for c in categories:
+                    why = perception_mismatch(resolve_checkpoint(checkpoint_dir, m, c)[0], choice, "",
+                                              f"every session of this job (--perception {perception})")
+                    if why:
+                        raise ValueError(why)
         ok.append(m)
     return ok, skipped
 
@@ -209,6 +248,12 @@ def run_job(config: RunConfig, progress: bool = True) -> dict:
     logs, results, assets_dir = work / "logs", work / "results", work / "assets"
     logs.mkdir(parents=True, exist_ok=True)
     say = (lambda *a: print(*a, file=sys.stderr, flush=True)) if progress else (lambda *a: None)
+    # the checkpoints first: a set of the other robot is refused before anything is recorded
+    ckpt_dir, ckpt_set = checkpoint_dir_for(config)
+    methods, skipped = available_methods(config.methods, config.categories, ckpt_dir, config.perception,
+                                         config.allow_perception_mismatch, ckpt_set)
+    say(f"[run] checkpoints: {f'set {ckpt_set!r}' if ckpt_set else 'directory'} ({ckpt_dir}) for the "
+        f"{config.perception} robot's sessions")
 
     t = time.perf_counter()
     if (assets_dir / "index.json").is_file():
@@ -256,14 +301,14 @@ def run_job(config: RunConfig, progress: bool = True) -> dict:
     stages["record"] = time.perf_counter() - t
     say(f"[run] record: {len(todo)} new sessions of {len(jobs)} ({stages['record']:.1f} s)")
 
-    methods, skipped = available_methods(config.methods, config.categories, config.checkpoint_dir)
     for m, why in skipped.items():
         say(f"[run] skipping method {m}: {why}")
     if not methods:
         raise RuntimeError("no method can run: " + "; ".join(f"{m}: {w}" for m, w in skipped.items()))
     ev = EvalConfig(n_points=config.n_points, seed=config.seed)
-    common = dict(out_dir=results, eval=ev, assets_dir=str(assets_dir), checkpoint_dir=config.checkpoint_dir,
-                  workers=config.workers)
+    common = dict(out_dir=results, eval=ev, assets_dir=str(assets_dir),
+                  checkpoint_dir=None if config.checkpoint_dir is None else ckpt_dir, workers=config.workers,
+                  allow_perception_mismatch=config.allow_perception_mismatch)
     t = time.perf_counter()
     # Table 1 timings: the default-link sweep runs on timing_workers processes (1: no contention
     # between our own workers); the first room of each category also gets a Foxglove export.
@@ -294,6 +339,7 @@ def run_job(config: RunConfig, progress: bool = True) -> dict:
         f"({stages['noise_sweep']:.1f} s)")
 
     record = {"config": asdict(config), "quick": config.quick, "default_link": config.link,
+              "checkpoint_set": ckpt_set, "checkpoint_dir": ckpt_dir,
               "methods": methods, "skipped_methods": skipped, "failed_units": failed, "stages_s": stages,
               "elapsed_s": time.perf_counter() - t_start, "noise_method": noise_method,
               "cpu_count": os.cpu_count()}
@@ -318,8 +364,12 @@ def register(subparsers) -> None:
     p.add_argument("--work", default=None, help="work directory (default out/run, out/run-quick with --quick)")
     p.add_argument("--reports", default="reports", help="parent directory of the report")
     p.add_argument("--name", default=None, help="report name (default: default, quick with --quick)")
-    p.add_argument("--checkpoints", default=None,
-                   help=f"checkpoint directory (default: the packaged {DEFAULT_CHECKPOINT_SET!r} set)")
+    p.add_argument("--checkpoints", default=None, metavar="DIR|SET",
+                   help="checkpoint directory, or a set name (" + ", ".join(CHECKPOINT_SETS) + "); default: "
+                        "the set of --perception")
+    p.add_argument("--allow-perception-mismatch", action="store_true",
+                   help="evaluate with --checkpoints trained for the other robot (e.g. the oracle set on the "
+                        "rendered robot's sessions); refused otherwise")
     p.add_argument("--sessions", type=int, default=None, help="rooms per category over the default link")
     p.add_argument("--link", default=None, choices=sorted(LINKS), help="default link")
     p.add_argument("--seed", type=int, default=0, help="rooms / sessions / noise seed")
@@ -331,8 +381,9 @@ def register(subparsers) -> None:
 
 
 def config_from_args(args) -> RunConfig:
-    over = {"reports_root": args.reports, "checkpoint_dir": args.checkpoints or str(checkpoint_dir()),
-            "seed": args.seed, "workers": args.workers}
+    over = {"reports_root": args.reports, "checkpoint_dir": args.checkpoints,
+            "seed": args.seed, "workers": args.workers,
+            "allow_perception_mismatch": bool(getattr(args, "allow_perception_mismatch", False))}
     for key, val in (("work_dir", args.work), ("report_name", args.name), ("link", args.link),
                      ("sessions_per_category", args.sessions), ("perception", getattr(args, "perception", None))):
         if val is not None:

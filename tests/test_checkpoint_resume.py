@@ -39,7 +39,8 @@ def test_checkpoint_must_match_the_name_it_is_loaded_under(tmp_path):
     # the all-categories model stands in for a missing per-category one, and says so
     save_checkpoint(d / "incremental3d-all.pt", _net(1, 4), "incremental3d", "all", NormStats.identity(4))
     gen = make_method("incremental3d", checkpoint_dir=d, category="diningroom")
-    assert gen.checkpoint == {"path": str(d / "incremental3d-all.pt"), "category": "all", "fallback": True}
+    assert gen.checkpoint == {"path": str(d / "incremental3d-all.pt"), "category": "all", "fallback": True,
+                              "perception": "oracle"}  # no perception key: a legacy oracle checkpoint
     gen = make_method("incremental3d", checkpoint_dir=d, category="bedroom")
     assert gen.checkpoint["fallback"] is False and gen.checkpoint["category"] == "bedroom"
     shutil.copy(d / "incremental3d-bedroom.pt", d / "baseline1-all.pt")  # a per-category file renamed to -all
@@ -59,7 +60,7 @@ def test_resumed_sweep_recomputes_units_whose_inputs_changed(tmp_path, monkeypat
             for i, s in enumerate(scenes)]
     ck = tmp_path / "ck"
     save_checkpoint(ck / "incremental3d-bedroom.pt", _net(0, lib.feature_dim), "incremental3d", "bedroom",
-                    NormStats.identity(lib.feature_dim))
+                    NormStats.identity(lib.feature_dim), perception="rendered")  # the logs' robot
     out = tmp_path / "res"
 
     def sweep(ev=EvalConfig(n_points=40), noises=(NoiseConfig(),)):
@@ -76,7 +77,7 @@ def test_resumed_sweep_recomputes_units_whose_inputs_changed(tmp_path, monkeypat
 
     # a retrained checkpoint: only the units of that method are recomputed, and the sweep says why
     save_checkpoint(ck / "incremental3d-bedroom.pt", _net(1, lib.feature_dim), "incremental3d", "bedroom",
-                    NormStats.identity(lib.feature_dim))
+                    NormStats.identity(lib.feature_dim), perception="rendered")  # the logs' robot
     res = sweep()
     assert sorted(res.computed) == sorted(f"{p.stem}__incremental3d__none__realtime" for p in logs)
     assert any(f"unit {key} recomputed: its checkpoint changed" in w for w in res.warnings)

@@ -8,6 +8,7 @@ import socket
 import subprocess
 import sys
 import time
+from dataclasses import replace
 from pathlib import Path
 
 import pandas as pd
@@ -23,8 +24,10 @@ TIMED = ("compute", "latency", "ready", "finish", "wall", "hz", "_s_", "elapsed"
 
 @pytest.fixture(scope="module")
 def world(tmp_path_factory):
-    """``root/`` with ``logs/`` (two recorded bedroom sessions over an ideal link, ids 3 and 7),
-    ``assets/`` (a small procedural database) and ``ckpt/`` (the packaged Incremental3D bedroom model)."""
+    """``root/`` with ``logs/`` (two bedroom sessions recorded by the rendered robot over an ideal
+    link, ids 3 and 7), ``oracle-logs/room5.mcap`` (one by the oracle robot), ``assets/`` (a small
+    procedural database), ``ckpt/`` (the packaged oracle Incremental3D bedroom model) and
+    ``rendered-set/`` (a tiny untrained Incremental3D model saved as trained for the rendered robot)."""
     from teleop_sim.link import LinkConfig
     from teleop_sim.record import SessionConfig, record_session
     from teleop_sim.world.asset_library import build_asset_database
@@ -37,8 +40,19 @@ def world(tmp_path_factory):
     rooms = generate_split("bedroom", "test", 8, 0, assets)
     for i in (3, 7):
         record_session(rooms[i], root / "logs" / f"room{i}.mcap", cfg, seed=i, assets=assets)
+    record_session(rooms[5], root / "oracle-logs" / "room5.mcap", replace(cfg, perception_mode="oracle"), seed=5,
+                   assets=assets)
     (root / "ckpt").mkdir()
     shutil.copy(checkpoint_dir() / "incremental3d-bedroom.pt", root / "ckpt")
+    import torch
+    from inc3d.nn import ModelConfig, NormStats, SceneGraphNet
+    from inc3d.train.checkpoint import save_checkpoint
+    from inc3d.vocab import DEFAULT_VOCABULARY
+    torch.manual_seed(0)
+    net = SceneGraphNet(ModelConfig(hidden_dim=16, class_dim=4), DEFAULT_VOCABULARY, assets.feature_dim,
+                        NormStats.identity(assets.feature_dim))
+    save_checkpoint(root / "rendered-set" / "incremental3d-bedroom.pt", net, "incremental3d", "bedroom",
+                    NormStats.identity(assets.feature_dim), perception="rendered")
     return root
 
 
@@ -62,9 +76,11 @@ def _untimed(df: pd.DataFrame) -> pd.DataFrame:
 
 
 def _relative_sweep(out: str, **kw) -> SweepConfig:
-    """The sweep with every path relative to the working directory (the root of ``world``)."""
+    """The sweep with every path relative to the working directory (the root of ``world``); the
+    oracle checkpoint on the rendered robot's logs, allowed."""
     return SweepConfig(["logs/room3.mcap", "logs/room7.mcap"], ["passthrough", "incremental3d"], out,
-                       eval=EvalConfig(n_points=60), assets_dir="assets", checkpoint_dir="ckpt", **kw)
+                       eval=EvalConfig(n_points=60), assets_dir="assets", checkpoint_dir="ckpt",
+                       allow_perception_mismatch=True, **kw)
 
 
 def test_dask_workers_in_another_directory_give_the_local_results(world, cluster, monkeypatch):
@@ -81,6 +97,22 @@ def test_dask_workers_in_another_directory_give_the_local_results(world, cluster
     for table in ("sessions", "updates", "objects"):
         assert len(a[table]) > 0
         pd.testing.assert_frame_equal(_untimed(a[table]), _untimed(b[table]))
+
+
+def test_dask_units_use_the_set_of_each_logs_perception(world, cluster, tmp_path, monkeypatch):
+    """The set directories are resolved on the client: the worker, started before the variable
+    was set, still evaluates the rendered log with the set the client points at."""
+    client, _ = cluster
+    monkeypatch.setenv("TELEOP_SIM_CHECKPOINTS_RENDERED", str(world / "rendered-set"))
+    cfg = SweepConfig([world / "logs" / "room3.mcap", world / "oracle-logs" / "room5.mcap"], ["incremental3d"],
+                      tmp_path / "out", eval=EvalConfig(n_points=60), assets_dir=world / "assets")
+    res = run_sweep(cfg, client=client)
+    assert not res.failed, res.failed
+    s = read_results(tmp_path / "out")["sessions"].set_index("session")
+    assert s.loc["room3", ["perception", "checkpoint_set", "checkpoint_dir"]].tolist() == \
+        ["rendered", "rendered", str(world / "rendered-set")]
+    assert s.loc["room5", ["perception", "checkpoint_set", "checkpoint_dir"]].tolist() == \
+        ["oracle", "oracle", str(checkpoint_dir("oracle"))]
 
 
 def test_a_worker_that_cannot_see_a_path_names_itself_and_the_path(world, cluster, tmp_path):

@@ -55,22 +55,44 @@ def test_checkpoint_sets_resolve_inside_the_package():
         stem = name[:-3]
         assert (d / f"{stem}.log.csv").is_file() and (d / f"{stem}.log.json").is_file()
     assert (d / "train_all.sh").is_file()
-    with pytest.raises(ValueError, match="unknown checkpoint set 'rendered-v9'; expected one of: oracle"):
+    with pytest.raises(ValueError, match="unknown checkpoint set 'rendered-v9'; expected one of: oracle, rendered"):
         resources.checkpoint_dir("rendered-v9")
 
 
-def test_defaults_of_evaluate_and_run_are_the_packaged_checkpoints():
+def test_defaults_of_evaluate_and_run_choose_the_set_by_perception():
+    """No --checkpoints: None, i.e. each log the set of its perception mode; a set name is its directory."""
     from teleop_sim.cli import build_parser
     from teleop_sim.evaluate.command import config_from_args as eval_config
-    from teleop_sim.run import RunConfig, config_from_args as run_config
+    from teleop_sim.run import RunConfig, checkpoint_dir_for, config_from_args as run_config
 
-    packaged = str(resources.checkpoint_dir())
     parser = build_parser()
-    assert eval_config(parser.parse_args(["evaluate", "x.mcap", "--out", "o"])).checkpoint_dir == packaged
-    assert run_config(parser.parse_args(["run", "--quick"])).checkpoint_dir == packaged
-    assert RunConfig().checkpoint_dir == packaged
+    assert eval_config(parser.parse_args(["evaluate", "x.mcap", "--out", "o"])).checkpoint_dir is None
+    assert run_config(parser.parse_args(["run", "--quick"])).checkpoint_dir is None
+    assert RunConfig().checkpoint_dir is None
+    assert checkpoint_dir_for(RunConfig()) == (str(resources.checkpoint_dir("rendered")), "rendered")
+    assert checkpoint_dir_for(RunConfig(perception="oracle")) == (str(resources.checkpoint_dir("oracle")), "oracle")
     assert eval_config(parser.parse_args(["evaluate", "x.mcap", "--out", "o", "--checkpoints", "mine"])
                        ).checkpoint_dir == "mine"
+    assert eval_config(parser.parse_args(["evaluate", "x.mcap", "--out", "o", "--checkpoints", "oracle"])
+                       ).checkpoint_dir == str(resources.checkpoint_dir("oracle"))
+
+
+def test_checkpoint_set_registry_maps_sets_to_perception(tmp_path, monkeypatch):
+    assert resources.CHECKPOINT_SETS == {"oracle": "oracle", "rendered": "rendered"}
+    assert resources.checkpoint_set_for("rendered") == "rendered" and resources.checkpoint_set_for("oracle") == "oracle"
+    assert resources.checkpoint_dir("rendered") == PACKAGE / "data" / "checkpoints" / "rendered"
+    with pytest.raises(ValueError, match="no checkpoint set for perception 'lidar'; expected one of: oracle, rendered"):
+        resources.checkpoint_set_for("lidar")
+    missing = tmp_path / "nothing-here"
+    monkeypatch.setenv("TELEOP_SIM_CHECKPOINTS_RENDERED", str(missing))
+    assert resources.checkpoint_dir("rendered") == missing
+    with pytest.raises(resources.CheckpointSetMissing,
+                       match=r"checkpoint set 'rendered' \(models trained for the rendered robot\) is not installed: "
+                             r"no directory .*nothing-here; train it"):
+        resources.require_checkpoint_set("rendered")
+    assert resources.checkpoint_set_of_dir(missing) == "rendered"
+    assert resources.checkpoint_set_of_dir(resources.checkpoint_dir("oracle")) == "oracle"
+    assert resources.checkpoint_set_of_dir(tmp_path) is None
 
 
 def test_no_module_reads_the_shared_directory():

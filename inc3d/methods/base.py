@@ -72,7 +72,8 @@ class MethodSpec:
     Attributes:
         name: registry name.
         description: one line for help texts.
-        factory: ``factory(checkpoint_dir, category, assets, vocab) -> Generator``.
+        factory: ``factory(checkpoint_dir, category, assets, vocab) -> Generator``; a trainable
+            method's factory also takes ``perception`` (the robot its checkpoint must be trained for).
         trainable: whether it is made from a checkpoint ``{name}-{category}.pt``.
         context: the network's global context (``inc3d.nn.CONTEXTS``), for trainable methods.
         regime: ``"incremental"`` (step by step, loss on new nodes) or ``"full"`` (whole graphs,
@@ -113,7 +114,7 @@ def checkpoint_path(checkpoint_dir: str | os.PathLike, method: str, category: st
 
 
 def make_method(name: str, checkpoint_dir: str | os.PathLike = "checkpoints", category: str = "all",
-                assets=None, vocab=None) -> Generator:
+                assets=None, vocab=None, perception: str | None = None) -> Generator:
     """Build a registered method.
 
     Args:
@@ -123,6 +124,13 @@ def make_method(name: str, checkpoint_dir: str | os.PathLike = "checkpoints", ca
         assets: :class:`inc3d.assets.AssetDatabase` used for retrieval (None: no asset ids).
         vocab: expected :class:`inc3d.vocab.Vocabulary` (default: the SG-FRONT one); a checkpoint
             trained with another fails to load.
+        perception: the robot the session comes from (``"oracle"`` or ``"rendered"``); a trained
+            method's checkpoint trained for the other one is refused
+            (:func:`inc3d.train.checkpoint.check_perception`). None: not checked. Ignored by an
+            untrained method.
     """
     spec = method_spec(name)
-    return spec.factory(checkpoint_dir=checkpoint_dir, category=category, assets=assets, vocab=vocab)
+    kwargs = dict(checkpoint_dir=checkpoint_dir, category=category, assets=assets, vocab=vocab)
+    if perception is not None and spec.trainable:
+        kwargs["perception"] = perception
+    return spec.factory(**kwargs)

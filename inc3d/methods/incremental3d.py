@@ -114,17 +114,20 @@ def resolve_checkpoint(checkpoint_dir, method: str, category: str) -> tuple[Path
     return path, category
 
 
-def load_generator(method: str, checkpoint_dir, category: str, assets=None, vocab=None, cls=IncrementalGenerator):
+def load_generator(method: str, checkpoint_dir, category: str, assets=None, vocab=None, cls=IncrementalGenerator,
+                   perception: str | None = None):
     """Load ``{checkpoint_dir}/{method}-{category}.pt`` (else ``{method}-all.pt``) into a generator class.
 
     The checkpoint's stored method and category must be ``method`` and the category it is loaded
     as (:func:`inc3d.train.checkpoint.load_checkpoint` refuses a mismatch). The generator's
-    ``checkpoint`` attribute says which file was used: ``{"path", "category", "fallback"}``
-    (``fallback`` True when ``{method}-all.pt`` stands in for a missing per-category file). A
+    ``checkpoint`` attribute says which file was used: ``{"path", "category", "fallback",
+    "perception"}`` (``fallback`` True when ``{method}-all.pt`` stands in for a missing
+    per-category file; ``perception``: the robot it was trained for). With ``perception`` given, a
+    checkpoint trained for the other robot is refused (:class:`CheckpointError` naming both). A
     network read once is shared by later generators of this process (keyed by the file's path,
     modification time and size, so a rewritten file is read again).
     """
-    from inc3d.train.checkpoint import CheckpointError, load_checkpoint
+    from inc3d.train.checkpoint import CheckpointError, check_perception, load_checkpoint
 
     path, loaded_as = resolve_checkpoint(checkpoint_dir, method, category)
     if not path.is_file():
@@ -139,9 +142,11 @@ def load_generator(method: str, checkpoint_dir, category: str, assets=None, voca
         while len(_NETS) >= _MAX_NETS:  # drop the oldest (5 methods x 3 categories fit)
             del _NETS[next(iter(_NETS))]
         _NETS[key] = load_checkpoint(path, vocab=vocab, feature_dim=feature_dim, method=method, category=loaded_as)
-    net, _ = _NETS[key]
+    net, meta = _NETS[key]
+    trained_for = check_perception(meta, perception, path)
     gen = cls(net, assets, name=method)
-    gen.checkpoint = {"path": str(path), "category": loaded_as, "fallback": loaded_as != category}
+    gen.checkpoint = {"path": str(path), "category": loaded_as, "fallback": loaded_as != category,
+                      "perception": trained_for}
     return gen
 
 
@@ -150,8 +155,8 @@ def register_trained(name: str, description: str, cls=IncrementalGenerator, **sp
 
     ``spec`` holds the training settings of :class:`MethodSpec` (context, regime, curriculum).
     """
-    def factory(checkpoint_dir="checkpoints", category="all", assets=None, vocab=None):
-        return load_generator(name, checkpoint_dir, category, assets, vocab, cls=cls)
+    def factory(checkpoint_dir="checkpoints", category="all", assets=None, vocab=None, perception=None):
+        return load_generator(name, checkpoint_dir, category, assets, vocab, cls=cls, perception=perception)
 
     return register_method(MethodSpec(name=name, description=description, factory=factory, **spec))
 

@@ -3,6 +3,7 @@
 - :mod:`.session`: :class:`SessionData` and :func:`load_session` (damaged-log handling).
 - :mod:`.playback`: :class:`EvalConfig`, :func:`evaluate_session` (timing, virtual clock, accuracy).
 - :mod:`.sweep`: :class:`SweepConfig`, :func:`run_sweep` (parallel, atomic, resumable), :func:`read_results`.
+- :mod:`.checkpoint_sets`: which checkpoints evaluate a log (the set of its perception mode).
 - :mod:`.foxglove`: :func:`export_session` (foxglove.SceneUpdate / foxglove.FrameTransform MCAP).
 - :mod:`.command`: ``teleop-sim evaluate``.
 

@@ -9,7 +9,7 @@ from typing import TYPE_CHECKING
 
 from teleop_sim.evaluate.session import EvaluationError
 from teleop_sim.evaluate.workers import DEFAULT_SCHEDULER_TIMEOUT_S
-from teleop_sim.resources import DEFAULT_CHECKPOINT_SET, checkpoint_dir
+from teleop_sim.resources import CHECKPOINT_SETS
 
 if TYPE_CHECKING:  # playback and sweep load pandas, trimesh and torch: imported where used
     from teleop_sim.evaluate.sweep import SweepConfig
@@ -49,8 +49,13 @@ def register(subparsers) -> None:
     p.add_argument("--points", type=int, default=1000, help="surface points per object for CD / F-score")
     p.add_argument("--seed", type=int, default=0, help="surface-sampling seed")
     p.add_argument("--assets", default=None, help="asset database dir (default: from the log config)")
-    p.add_argument("--checkpoints", default=None,
-                   help=f"checkpoint directory (default: the packaged {DEFAULT_CHECKPOINT_SET!r} set)")
+    p.add_argument("--checkpoints", default=None, metavar="DIR|SET",
+                   help="checkpoint directory, or a set name (" + ", ".join(CHECKPOINT_SETS) + "); default: "
+                        "each log the set of its perception mode (rendered logs the 'rendered' set, oracle logs "
+                        "the 'oracle' set)")
+    p.add_argument("--allow-perception-mismatch", action="store_true",
+                   help="evaluate with checkpoints trained for another robot than the log's (e.g. the oracle "
+                        "set on rendered logs); refused otherwise")
     p.add_argument("--workers", type=int, default=None, help="local worker processes (0 = in process)")
     p.add_argument("--scheduler", default=None, help="Dask scheduler address, e.g. tcp://10.0.0.5:8786")
     p.add_argument("--scheduler-timeout", type=float, default=DEFAULT_SCHEDULER_TIMEOUT_S, metavar="SECONDS",
@@ -66,6 +71,7 @@ def config_from_args(args) -> SweepConfig:
     from inc3d.noise import NoiseConfig, paper_noise_grid, parse_noise
     from teleop_sim.evaluate.playback import EvalConfig
     from inc3d.errors import check_output_dir
+    from teleop_sim.evaluate.checkpoint_sets import resolve_checkpoints_arg
     from teleop_sim.evaluate.sweep import SweepConfig
 
     for flag, value in (("--seed", args.seed), ("--noise-seed", args.noise_seed)):
@@ -84,9 +90,10 @@ def config_from_args(args) -> SweepConfig:
         check_method(m)
     return SweepConfig(expand_logs(args.logs), methods, args.out, noises,
                        EvalConfig(pacing=args.pacing, n_points=args.points, seed=args.seed),
-                       args.assets, args.checkpoints or str(checkpoint_dir()), args.workers, args.scheduler,
+                       args.assets, resolve_checkpoints_arg(args.checkpoints), args.workers, args.scheduler,
                        args.foxglove, args.foxglove_meshes, write_predictions=args.write_predictions,
-                       scheduler_timeout_s=args.scheduler_timeout)
+                       scheduler_timeout_s=args.scheduler_timeout,
+                       allow_perception_mismatch=bool(getattr(args, "allow_perception_mismatch", False)))
 
 
 def main(args) -> int:
@@ -100,6 +107,10 @@ def main(args) -> int:
         if missing:  # before any unit runs
             raise EvaluationError(f"log {missing[0]} does not exist"
                                   + (f" (and {len(missing) - 1} more)" if len(missing) > 1 else ""))
+        from teleop_sim.evaluate.checkpoint_sets import precheck
+        precheck(config.sources, config.methods,  # a missing set, a checkpoint of the other robot: refused now
+                 None if config.checkpoint_dir is None else str(Path(config.checkpoint_dir).absolute()),
+                 config.allow_perception_mismatch)
         return evaluate(config, client=client)
     except (EvaluationError, ValueError) as e:
         print(f"teleop-sim evaluate: error: {e}", file=sys.stderr)
@@ -129,6 +140,7 @@ def evaluate(config: SweepConfig, client=None) -> int:
                               + "; ".join(sorted(set(res.failed.values()))))
     print(f"{len(res.computed)} units computed, {len(res.skipped)} already done, {len(res.failed)} failed "
           f"-> {res.out_dir}")
+    print(_checkpoint_line(res.out_dir))
     for key, err in res.failed.items():
         print(f"  failed {key}: {err}", file=sys.stderr)
     absent = _accuracy_absent(res.out_dir)
@@ -136,6 +148,18 @@ def evaluate(config: SweepConfig, client=None) -> int:
         print(f"note: {len(absent['sessions'])} sessions without ground truth, e.g. {absent['sessions'][0]}: "
               f"{absent['why']}", file=sys.stderr)
     return 1 if res.failed else 0
+
+
+def _checkpoint_line(out_dir) -> str:
+    """One line: the checkpoint sets (or directories) the results were computed with, per log mode."""
+    import json
+
+    from teleop_sim.evaluate.checkpoint_sets import describe_sets
+    try:
+        rows = json.loads((Path(out_dir) / "summary.json").read_text()).get("checkpoint_sets") or []
+    except (OSError, ValueError):
+        rows = []
+    return describe_sets(rows)
 
 
 def _accuracy_absent(out_dir) -> dict:

@@ -113,10 +113,22 @@ def score(config: ScoreConfig) -> dict:
         except EvaluationError as e:
             failed[spec.key] = str(e)
             continue
+        result.summary.update(_checkpoint_columns(metas, spec))
         write_unit(spec, session, result, assets, [], extra_info={"predictions": source}, inputs=inputs)
         computed.append(spec.key)
     collect_results(out, failed=failed, warnings_seen=list(dict.fromkeys(seen_warnings)))
     return {"computed": computed, "skipped": skipped, "failed": failed}
+
+
+def _checkpoint_columns(metas, spec) -> dict:
+    """The checkpoint columns of a scored unit's session row, as ``evaluate --write-predictions``
+    recorded them in the file's unit metadata (``checkpoints``); none recorded: null."""
+    from teleop_sim.evaluate.sweep import NO_CHECKPOINTS
+
+    key = (spec.session_id, spec.method, spec.noise.label, spec.eval.pacing)
+    meta = next((u for u in metas if (u.get("session"), u.get("method"), u.get("noise"), u.get("pacing")) == key), None)
+    got = (meta or {}).get("checkpoints")
+    return {k: got.get(k) for k in NO_CHECKPOINTS} if isinstance(got, dict) else dict(NO_CHECKPOINTS)
 
 
 def score_inputs(spec, source: str, assets) -> dict:

@@ -25,7 +25,13 @@ local worker processes (:func:`teleop_sim.evaluate.workers.local_pool`: interrup
 with SIGINT or SIGTERM ends them, and they end with this process); ``scheduler="tcp://host:8786"``
 (or a ``dask.distributed.Client`` passed as ``client``) on a Dask distributed cluster.
 
-Paths: every path a unit opens (log, results directory, asset database, checkpoints) is made
+Checkpoints: without ``checkpoint_dir`` each log is evaluated with the checkpoint set of its
+perception mode; with one, a checkpoint trained for another robot than the log's is refused unless
+``allow_perception_mismatch`` (:mod:`teleop_sim.evaluate.checkpoint_sets`); the session row says
+what was used (``checkpoint_set``, ``checkpoint_dir``, ``checkpoint_perception``).
+
+Paths: every path a unit opens (log, results directory, asset database, checkpoints: the set
+directories of every mode, :func:`teleop_sim.resources.checkpoint_set_dirs`) is made
 absolute here, on the client, so a worker whose working directory differs opens the same files;
 the worker checks at the start of each unit that it can see them
 (:func:`~teleop_sim.evaluate.workers.unit_path_problems`) and otherwise fails the unit with a
@@ -59,13 +65,14 @@ from teleop_sim.evaluate.provenance import git_commit, machine_info
 from teleop_sim.evaluate.session import EvaluationError, RecoveredLogWarning, SessionData, load_session
 from teleop_sim.evaluate.workers import (DEFAULT_SCHEDULER_TIMEOUT_S, connect_dask, local_pool,
                                          unit_path_problems)
-from teleop_sim.resources import checkpoint_dir as packaged_checkpoint_dir
+from teleop_sim.resources import checkpoint_set_dirs
 
 RESULTS_FORMAT = "teleop-inc3d-results"
 RESULTS_VERSION = 4  # 2: wire_bytes_total, duration_s; 3: perception pairing, nodes; 4: "inputs" fingerprint, unit tables as .arrow
 
 
-def default_method_factory(name: str, *, assets: AssetDatabase, checkpoint_dir: str, category: str):
+def default_method_factory(name: str, *, assets: AssetDatabase, checkpoint_dir: str, category: str,
+                           perception: str | None = None):
     """Build a generator through :func:`inc3d.methods.make_method`.
 
     A trained method uses ``{name}-{category}.pt``; when that checkpoint is absent and
@@ -73,14 +80,15 @@ def default_method_factory(name: str, *, assets: AssetDatabase, checkpoint_dir: 
     ``checkpoint`` attribute, and the unit's ``session.json``, say so). The checkpoint's stored
     method and category must match (:func:`inc3d.train.checkpoint.load_checkpoint`). A name that
     is not built in is a plug-in (``module:factory`` or an ``inc3d.methods`` entry point), built by
-    :func:`inc3d.methods.plugins.build_plugin`.
+    :func:`inc3d.methods.plugins.build_plugin`. ``perception``: the robot the checkpoint must have
+    been trained for (None: not checked).
     """
     from inc3d.methods import METHODS, make_method
 
     if name not in METHODS:
         from inc3d.methods.plugins import build_plugin
         return build_plugin(name, assets=assets, checkpoint_dir=checkpoint_dir, category=category)
-    return make_method(name, checkpoint_dir=checkpoint_dir, category=category, assets=assets)
+    return make_method(name, checkpoint_dir=checkpoint_dir, category=category, assets=assets, perception=perception)
 
 
 def method_checkpoint(name: str, checkpoint_dir: str, category: str) -> Path | None:
@@ -103,11 +111,13 @@ class UnitSpec:
     eval: EvalConfig
     out_dir: str
     assets_dir: str | None = None
-    checkpoint_dir: str = field(default_factory=lambda: str(packaged_checkpoint_dir()))
+    checkpoint_dir: str | None = None  # None: the set of the log's perception mode, from checkpoint_sets
     method_factory: Callable | None = None
     foxglove: bool = False
     foxglove_meshes: bool = False
     write_predictions: bool = False
+    checkpoint_sets: dict = field(default_factory=checkpoint_set_dirs)  # set name -> directory (client's)
+    allow_perception_mismatch: bool = False
 
     @property
     def session_id(self) -> str:
@@ -135,8 +145,8 @@ class SweepConfig:
         assets_dir: asset database directory; default: the log's ``assets_dir`` config entry, else
             the procedural library of the seed the log names (``assets`` metadata; see
             :func:`resolve_assets`), from the asset cache.
-        checkpoint_dir: where ``{method}-{category}.pt`` live (default: the packaged set,
-            :func:`teleop_sim.resources.checkpoint_dir`).
+        checkpoint_dir: where ``{method}-{category}.pt`` live; None (default): each log uses the
+            checkpoint set of its perception mode (:mod:`teleop_sim.evaluate.checkpoint_sets`).
         workers: 0 = in this process; None = one process per CPU; n = n processes.
         scheduler: Dask scheduler address; overrides ``workers``.
         foxglove: also write a Foxglove MCAP per noise-free (session, method).
@@ -145,6 +155,8 @@ class SweepConfig:
         write_predictions: also write each unit's placements as a predictions file
             (``units/<key>/predictions.parquet`` and ``OUT/predictions.parquet``; docs/predictions.md).
         scheduler_timeout_s: seconds to wait for the scheduler's answer before giving up.
+        allow_perception_mismatch: evaluate with checkpoints trained for another robot than the
+            log's (else such a unit is refused, naming both).
     """
 
     sources: Sequence[str | os.PathLike | SessionData]
@@ -153,7 +165,7 @@ class SweepConfig:
     noises: Sequence[NoiseConfig] = (NoiseConfig(),)
     eval: EvalConfig = field(default_factory=EvalConfig)
     assets_dir: str | os.PathLike | None = None
-    checkpoint_dir: str | os.PathLike = field(default_factory=lambda: str(packaged_checkpoint_dir()))
+    checkpoint_dir: str | os.PathLike | None = None
     workers: int | None = None
     scheduler: str | None = None
     foxglove: bool = False
@@ -161,6 +173,7 @@ class SweepConfig:
     method_factory: Callable | None = None
     write_predictions: bool = False
     scheduler_timeout_s: float = DEFAULT_SCHEDULER_TIMEOUT_S
+    allow_perception_mismatch: bool = False
 
     def __post_init__(self):
         if not self.sources:
@@ -177,15 +190,17 @@ class SweepConfig:
 
     def units(self) -> list[UnitSpec]:
         out = []
+        sets = checkpoint_set_dirs()  # resolved once, here on the client
+        ckpt = None if self.checkpoint_dir is None else _absolute(self.checkpoint_dir)
         for src in self.sources:
             src = src if isinstance(src, SessionData) else _absolute(src)
             for m in self.methods:
                 for nz in self.noises:
                     out.append(UnitSpec(src, m, nz, self.eval, _absolute(self.out_dir),
                                         None if self.assets_dir is None else _absolute(self.assets_dir),
-                                        _absolute(self.checkpoint_dir), self.method_factory,
+                                        ckpt, self.method_factory,
                                         self.foxglove and nz.label == "none", self.foxglove_meshes,
-                                        self.write_predictions))
+                                        self.write_predictions, dict(sets), bool(self.allow_perception_mismatch)))
         keys = [u.key for u in out]
         dup = sorted({k for k in keys if keys.count(k) > 1})
         if dup:
@@ -409,16 +424,26 @@ def unit_done(unit_dir: Path, inputs: dict | None = None) -> bool:
     return changed is not None and not changed
 
 
+def unit_checkpoints(spec: UnitSpec, session: SessionData):
+    """The :class:`~teleop_sim.evaluate.checkpoint_sets.CheckpointChoice` of a unit: ``spec.checkpoint_dir``,
+    else the set of the session's perception mode (directories as the client resolved them)."""
+    from teleop_sim.evaluate.checkpoint_sets import choose_checkpoints
+
+    return choose_checkpoints(session.perception_mode, spec.checkpoint_dir, spec.checkpoint_sets or None)
+
+
 def _unit_context(spec: UnitSpec):
-    """(session, warnings, assets, inputs) of a unit; raises EvaluationError when unusable."""
+    """(session, warnings, assets, inputs, checkpoint choice, checkpoint file or None) of a unit;
+    raises EvaluationError when unusable."""
     session, warns = _session_for(spec)
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         assets = resolve_assets(spec.assets_dir, session.config, log=f"log {session.source or spec.session_id}")
     warns = warns + [str(w.message) for w in caught]
+    choice = unit_checkpoints(spec, session)
     checkpoint = None if spec.method_factory is not None else \
-        method_checkpoint(spec.method, spec.checkpoint_dir, session.room_type)
-    return session, warns, assets, unit_inputs(spec, session, assets, checkpoint)
+        method_checkpoint(spec.method, choice.directory, session.room_type)
+    return session, warns, assets, unit_inputs(spec, session, assets, checkpoint), choice, checkpoint
 
 
 def unit_is_current(spec: UnitSpec) -> bool:
@@ -444,20 +469,26 @@ def run_unit(spec: UnitSpec) -> dict:
     """
     final = spec.unit_dir()
     try:
+        loads = _loads_checkpoints(spec)
         problems = unit_path_problems(None if isinstance(spec.source, SessionData) else spec.source,
                                       spec.out_dir, spec.assets_dir,
-                                      spec.checkpoint_dir if _loads_checkpoints(spec) else None)
+                                      spec.checkpoint_dir if loads and spec.checkpoint_dir is not None else None)
         if problems:
             raise EvaluationError("; ".join(problems))
-        session, warns, assets, inputs = _unit_context(spec)
+        session, warns, assets, inputs, choice, checkpoint = _unit_context(spec)
+        used = _check_checkpoints(spec, session, choice, checkpoint) if loads else {}
         changed = changed_inputs(final, inputs)
         if changed == []:
             return {"key": spec.key, "status": "skipped", "error": None, "warnings": []}
         notes = [f"unit {spec.key} recomputed: its {', '.join(changed)} changed since it was computed"] if changed else []
-        factory = spec.method_factory or default_method_factory
         try:
-            generator = factory(spec.method, assets=assets, checkpoint_dir=spec.checkpoint_dir,
-                                category=session.room_type)
+            if spec.method_factory is not None:
+                generator = spec.method_factory(spec.method, assets=assets, checkpoint_dir=choice.directory,
+                                                category=session.room_type)
+            else:
+                generator = default_method_factory(
+                    spec.method, assets=assets, checkpoint_dir=choice.directory, category=session.room_type,
+                    perception=None if spec.allow_perception_mismatch or not loads else session.perception_mode)
         except (EvaluationError, KeyboardInterrupt):
             raise
         except Exception as e:  # noqa: BLE001 - a missing or bad checkpoint fails this unit only
@@ -479,17 +510,44 @@ def run_unit(spec: UnitSpec) -> dict:
         predictions = None
         if spec.write_predictions:
             from teleop_sim.evaluate.predictions import predictions_table, unit_metadata
+            meta = unit_metadata(spec.session_id, spec.method, spec.noise, spec.eval)
+            meta["checkpoints"] = used or dict(NO_CHECKPOINTS)  # teleop-sim score writes the same columns
             predictions = (predictions_table(generator.calls, result.updates, spec.session_id, spec.method,
-                                             spec.noise.label, spec.eval.pacing),
-                           [unit_metadata(spec.session_id, spec.method, spec.noise, spec.eval)])
+                                             spec.noise.label, spec.eval.pacing), [meta])
     except EvaluationError as e:
         return {"key": spec.key, "status": "failed", "error": str(e), "warnings": []}
+    result.summary.update(used or NO_CHECKPOINTS)
     return write_unit(spec, session, result, assets, warns, predictions=predictions, inputs=inputs, notes=notes)
 
 
+#: The session-row checkpoint columns of a unit that loaded no checkpoint (an untrained method).
+NO_CHECKPOINTS = {"checkpoint_set": None, "checkpoint_dir": None, "checkpoint_perception": None}
+
+
+def _check_checkpoints(spec: UnitSpec, session: SessionData, choice, checkpoint: Path | None) -> dict:
+    """The session-row columns saying which checkpoints a trained unit uses; raises
+    EvaluationError when the chosen set is not installed or (without
+    ``allow_perception_mismatch``) the checkpoint was trained for another robot than the log's."""
+    from teleop_sim.evaluate.checkpoint_sets import checkpoint_trained_for, missing_set, perception_mismatch
+    from teleop_sim.evaluate.workers import worker_name
+
+    log = session.source or spec.session_id
+    why = missing_set(choice, log)
+    if why:
+        raise EvaluationError(f"{why} (on {worker_name()})")
+    if checkpoint is None or not checkpoint.is_file():  # the factory says what is missing
+        return {"checkpoint_set": choice.label, "checkpoint_dir": choice.directory, "checkpoint_perception": None}
+    if not spec.allow_perception_mismatch:
+        why = perception_mismatch(checkpoint, choice, log)
+        if why:
+            raise EvaluationError(why)
+    return {"checkpoint_set": choice.label, "checkpoint_dir": choice.directory,
+            "checkpoint_perception": checkpoint_trained_for(checkpoint)}
+
+
 def _loads_checkpoints(spec: UnitSpec) -> bool:
-    """Whether the unit's method reads ``spec.checkpoint_dir`` (a built-in trained method through the
-    default factory; a custom factory or a plug-in decides for itself)."""
+    """Whether the unit's method reads checkpoints (a built-in trained method through the default
+    factory; a custom factory or a plug-in decides for itself)."""
     if spec.method_factory is not None:
         return False
     from inc3d.methods import METHODS
@@ -765,9 +823,9 @@ def collect_results(out_dir: str | os.PathLike, failed: dict | None = None,
                 pq.write_table(t, tmp)
             os.replace(tmp, out / f"{name}.parquet")
         s = tables["sessions"]
-        keys = ["method", "noise", "pacing", "room_type"]
+        keys = ["method", "noise", "pacing", "room_type"] + [k for k in ("perception", "checkpoint_set") if k in s]
         for k, g in s.groupby(keys, dropna=False):
-            row = dict(zip(keys, k))
+            row = {c: (None if isinstance(v, float) and not math.isfinite(v) else v) for c, v in zip(keys, k)}
             row["sessions"] = int(len(g))
             for c in AGG_COLUMNS:
                 if c in g:
@@ -786,6 +844,9 @@ def collect_results(out_dir: str | os.PathLike, failed: dict | None = None,
                "groups": groups, "failed": {**prev.get("failed", {}), **(failed or {})},
                "warnings": list(dict.fromkeys([*prev.get("warnings", []), *warnings_seen])),
                "machine": machine_info(), "git_commit": git_commit()}
+    if tables is not None:
+        from teleop_sim.evaluate.checkpoint_sets import checkpoint_set_rows
+        summary["checkpoint_sets"] = checkpoint_set_rows(tables["sessions"])
     if tables is not None and "accuracy" in tables["sessions"]:
         none = tables["sessions"][tables["sessions"]["accuracy"] == "absent"]
         if len(none):  # logs without ground truth: say which and why (docs/robot_logs.md)
