@@ -15,8 +15,10 @@ from teleop_sim.run import LINKS, RunConfig, run_job
 @pytest.fixture(scope="module")
 def quick(tmp_path_factory):
     root = tmp_path_factory.mktemp("run")
+    # the oracle set on the rendered robot's sessions, allowed: the learned methods run whether or
+    # not the rendered set is installed (tests/test_checkpoint_sets.py covers the default choice)
     cfg = RunConfig.quick_config(work_dir=str(root / "work"), reports_root=str(root / "reports"),
-                                 workers=2)
+                                 workers=2, checkpoint_dir="oracle", allow_perception_mismatch=True)
     return cfg, run_job(cfg, progress=False)
 
 
@@ -26,6 +28,7 @@ def test_quick_run_writes_logs_results_and_report(quick):
     # 2 rooms on the default link, 1 on wifi, 1 in stress mode on the default link
     assert len(list((work / "logs").glob("*.mcap"))) == 4
     assert "passthrough" in record["methods"] and not record["failed_units"]
+    assert "incremental3d" in record["methods"] and record["checkpoint_set"] == "oracle"
     assert set(record["stages_s"]) == {"world", "record", "evaluate", "evaluate_links", "noise_sweep", "graph_use",
                                       "report"}
     run = json.loads((work / "results" / "run.json").read_text())
