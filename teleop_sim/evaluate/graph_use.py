@@ -169,7 +169,8 @@ def run_graph_use(logs: Sequence[str], out_dir, methods: Sequence[str] | None = 
 
     Methods are built as the evaluator builds them (:func:`teleop_sim.evaluate.sweep.default_method_factory`,
     the checkpoint of the session's room category) with the asset database the log names
-    (:func:`teleop_sim.evaluate.sweep.resolve_assets`).
+    (:func:`teleop_sim.evaluate.sweep.resolve_assets`); ``checkpoint_dir`` None: each log the
+    checkpoint set of its perception mode (:mod:`teleop_sim.evaluate.checkpoint_sets`).
     """
     import warnings
 
@@ -178,10 +179,11 @@ def run_graph_use(logs: Sequence[str], out_dir, methods: Sequence[str] | None = 
     from inc3d.methods.ablation import learned_methods
     from teleop_sim.evaluate.session import load_session
     from teleop_sim.evaluate.sweep import default_method_factory, resolve_assets
-    from teleop_sim.resources import checkpoint_dir as packaged
+    from teleop_sim.evaluate.checkpoint_sets import choose_checkpoints
 
     methods = list(learned_methods() if methods is None else methods)
-    checkpoint_dir = str(checkpoint_dir or packaged())
+    explicit = None if checkpoint_dir is None else str(checkpoint_dir)
+    used_dirs: list[str] = []
     t0 = time.perf_counter()
     rows, spent = [], Counter()
     for i, log in enumerate(logs):
@@ -190,8 +192,12 @@ def run_graph_use(logs: Sequence[str], out_dir, methods: Sequence[str] | None = 
             session = load_session(log)
             assets = resolve_assets(None if assets_dir is None else str(assets_dir), session.config, log=f"log {log}")
 
-        def build(m, session=session, assets=assets):
-            return default_method_factory(m, assets=assets, checkpoint_dir=checkpoint_dir, category=session.room_type)
+        ckpt = choose_checkpoints(session.perception_mode, explicit).directory
+        if ckpt not in used_dirs:
+            used_dirs.append(ckpt)
+
+        def build(m, session=session, assets=assets, ckpt=ckpt):
+            return default_method_factory(m, assets=assets, checkpoint_dir=ckpt, category=session.room_type)
 
         r, s = measure_session(session, methods, build)
         rows += r
@@ -202,7 +208,8 @@ def run_graph_use(logs: Sequence[str], out_dir, methods: Sequence[str] | None = 
     out.mkdir(parents=True, exist_ok=True)
     df = pd.DataFrame(rows)
     df.to_parquet(out / GRAPH_USE_FILE, index=False)
-    job = {"logs": [Path(p).name for p in logs], "methods": methods, "checkpoint_dir": checkpoint_dir,
+    job = {"logs": [Path(p).name for p in logs], "methods": methods,
+           "checkpoint_dir": "; ".join(used_dirs) or explicit,
            "elapsed_s": time.perf_counter() - t0, "seconds_per_method": dict(spent), "n_rows": len(df)}
     (out / GRAPH_USE_JOB).write_text(json.dumps(job, indent=1, sort_keys=True))
     return job
@@ -344,7 +351,8 @@ def register(subparsers) -> None:
                                                 "(an evaluate results directory: the report then has the section)")
     p.add_argument("--methods", default=None, help="comma-separated learned methods (default: every method made "
                                                    "from a checkpoint)")
-    p.add_argument("--checkpoints", default=None, help="checkpoint directory (default: the packaged set)")
+    p.add_argument("--checkpoints", default=None,
+                   help="checkpoint directory (default: each log the packaged set of its perception mode)")
     p.add_argument("--assets", default=None, help="asset database dir (default: from the log config)")
     p.add_argument("--sessions", type=int, default=None,
                    help="use only the first N logs of each room category (default: all)")
