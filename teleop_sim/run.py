@@ -23,6 +23,11 @@ Stages (each resumable: existing logs and finished evaluation units are kept):
    ``allow_perception_mismatch``). A trained method whose checkpoint (``{method}-{category}.pt`` or
    ``{method}-all.pt``) is missing, or whose set is not installed, is skipped with a message, and
    the report says so.
+   **comparisons** (rendered robot only; :mod:`teleop_sim.report.comparisons`): on the first
+   ``compare_sessions`` rooms per category, the oracle robot's sessions of the same rooms with the
+   oracle set, the oracle set on the rendered sessions, the rendered set's ``{method}-all.pt``
+   models, and the second-seed checkpoints in ``<set>/seed1/``; each leg into
+   ``WORK/compare/<leg>``, skipped with a message when its checkpoints are absent.
 4. **report**: ``REPORTS/NAME/README.md`` (``reports/default`` by default), Tables 1-5 on the
    default link, the link table over all links.
 
@@ -81,6 +86,8 @@ class RunConfig:
         n_points: surface points per object (CD, F-score).
         graph_use_sessions: default-link rooms per category replayed with the graph ablations
             (``teleop-sim graph-use``; 0 = none).
+        compare_sessions: rooms per category of the comparison legs (oracle robot, oracle set,
+            all-category models, second seed; 0 = none).
         seed: rooms, sessions and noise seed.
         asset_seed: procedural asset library seed.
         work_dir: logs, assets and results go here.
@@ -110,6 +117,7 @@ class RunConfig:
     noise_rates: tuple[float, ...] = PAPER_NOISE_RATES  # rates of each noise kind
     n_points: int = 1000  # surface points per object
     graph_use_sessions: int = 60  # rooms per category with the graph ablations (cheap: no meshes)
+    compare_sessions: int = 60  # rooms per category of the comparison legs (0 = none)
     seed: int = 0  # rooms / sessions / noise seed
     asset_seed: int = 0  # procedural asset library seed
     work_dir: str = "out/run"  # logs, assets, results
@@ -132,7 +140,7 @@ class RunConfig:
             if name not in LINKS:
                 raise ValueError(f"unknown link {name!r}; expected one of: {', '.join(LINKS)}")
         for k in ("sessions_per_category", "sessions_per_other_link", "noise_sessions", "n_points",
-                  "graph_use_sessions"):
+                  "graph_use_sessions", "compare_sessions"):
             v = getattr(self, k)
             if not isinstance(v, int) or v < (1 if k in ("sessions_per_category", "n_points") else 0):
                 raise ValueError(f"{k} must be an integer >= {1 if k in ('sessions_per_category', 'n_points') else 0}, "
@@ -159,7 +167,7 @@ class RunConfig:
         """The tiny variant the tests run."""
         base = dict(categories=("bedroom",), sessions_per_category=2, other_links=("wifi",),
                     sessions_per_other_link=1, noise_sessions=1, noise_rates=(0.1, 0.3), n_points=200,
-                    work_dir="out/run-quick", report_name="quick", quick=True)
+                    compare_sessions=1, work_dir="out/run-quick", report_name="quick", quick=True)
         base.update(overrides)
         return cls(**base)
 
@@ -242,6 +250,57 @@ def available_methods(methods, categories, checkpoint_dir, perception: str | Non
     return ok, skipped
 
 
+def run_comparisons(config: RunConfig, work: Path, rendered_logs: list[str], oracle_logs: list[str],
+                    methods: list[str], ckpt_dir: str, ev, assets_dir: str, say) -> tuple[dict, dict]:
+    """The comparison legs (module docstring, stage 3; :mod:`teleop_sim.report.comparisons`).
+
+    Returns:
+        ``({leg: results directory}, {failed unit: why})``; a leg whose checkpoints are absent is
+        left out with a message.
+    """
+    import shutil
+
+    from inc3d.methods import checkpoint_path
+    from teleop_sim.evaluate import SweepConfig, run_sweep
+
+    learned = [m for m in methods if m != "passthrough"]
+    legs: dict[str, str] = {}
+    failed: dict = {}
+
+    def leg(name, logs, leg_methods, checkpoints, allow=False):
+        out = work / "compare" / name
+        res = run_sweep(SweepConfig(logs, leg_methods, out_dir=out, eval=ev, assets_dir=assets_dir,
+                                    checkpoint_dir=checkpoints, workers=config.workers,
+                                    allow_perception_mismatch=allow))
+        failed.update({f"{name}/{k}": v for k, v in res.failed.items()})
+        legs[name] = str(out)
+
+    oracle_dir = checkpoint_dir("oracle")
+    if oracle_logs:
+        leg("oracle_robot", oracle_logs, methods, str(oracle_dir))
+    if learned and Path(ckpt_dir).resolve() != Path(oracle_dir).resolve():
+        leg("oracle_set", rendered_logs, learned, str(oracle_dir), allow=True)
+    all_models = [m for m in learned if checkpoint_path(ckpt_dir, m, "all").is_file()]
+    if all_models:
+        only_all = work / "compare" / "all_models_checkpoints"  # only {m}-all.pt: every category loads it
+        only_all.mkdir(parents=True, exist_ok=True)
+        for m in all_models:
+            src = checkpoint_path(ckpt_dir, m, "all")
+            dst = checkpoint_path(only_all, m, "all")
+            if not dst.is_file() or dst.stat().st_size != src.stat().st_size:
+                shutil.copyfile(src, dst)
+        leg("all_models", rendered_logs, all_models, str(only_all))
+    else:
+        say(f"[run] comparisons: no {{method}}-all.pt in {ckpt_dir}; the all-category leg is left out")
+    seed_dir = Path(ckpt_dir) / "seed1"
+    seeded = [m for m in learned if all(checkpoint_path(seed_dir, m, c).is_file() for c in config.categories)]
+    if seeded:
+        leg("seed1", rendered_logs, seeded, str(seed_dir))
+    else:
+        say(f"[run] comparisons: no second-seed checkpoints in {seed_dir}; the seed leg is left out")
+    return legs, failed
+
+
 def run_job(config: RunConfig, progress: bool = True) -> dict:
     """Run the whole job; returns the run record (also written to ``WORK/results/run.json``)."""
     from teleop_sim.evaluate import EvalConfig, SweepConfig, run_sweep
@@ -276,6 +335,7 @@ def run_job(config: RunConfig, progress: bool = True) -> dict:
 
     t = time.perf_counter()
     jobs, main_logs, other_logs, noise_logs, stress_logs, fox_logs, graph_logs = [], [], [], [], [], [], []
+    compare_logs, oracle_logs = [], []  # the comparison legs' rendered sessions and the same rooms' oracle ones
     for ci, c in enumerate(config.categories):
         for i, scene in enumerate(rooms[c]):
             mode = config.perception
@@ -287,6 +347,12 @@ def run_job(config: RunConfig, progress: bool = True) -> dict:
                 noise_logs.append(str(path))
             if i < config.graph_use_sessions:
                 graph_logs.append(str(path))
+            if mode == "rendered" and i < config.compare_sessions:
+                compare_logs.append(str(path))
+                p = logs / f"{scene.scene_id}__{config.link}__oracle.mcap"
+                oracle_logs.append(str(p))
+                jobs.append((scene, p, config.link, _session_seed(config.seed, ci, i, 0), str(assets_dir), 0.0,
+                             "oracle"))
             jobs.append((scene, path, config.link, _session_seed(config.seed, ci, i, 0), str(assets_dir), 0.0, mode))
             if i < config.sessions_per_other_link:
                 for li, link in enumerate(config.other_links, start=1):
@@ -356,8 +422,17 @@ def run_job(config: RunConfig, progress: bool = True) -> dict:
     stages["graph_use"] = time.perf_counter() - t
     say(f"[run] graph use: {len(graph_logs)} sessions ({stages['graph_use']:.1f} s)")
 
+    t = time.perf_counter()
+    comparisons = {}
+    if compare_logs:
+        comparisons, fails = run_comparisons(config, work, compare_logs, oracle_logs, methods, ckpt_dir, ev,
+                                             str(assets_dir), say)
+        failed.update(fails)
+    stages["comparisons"] = time.perf_counter() - t
+    say(f"[run] comparisons: {', '.join(comparisons) or 'none'} ({stages['comparisons']:.1f} s)")
+
     record = {"config": asdict(config), "quick": config.quick, "default_link": config.link,
-              "checkpoint_set": ckpt_set, "checkpoint_dir": ckpt_dir,
+              "checkpoint_set": ckpt_set, "checkpoint_dir": ckpt_dir, "comparisons": comparisons,
               "methods": methods, "skipped_methods": skipped, "failed_units": failed, "stages_s": stages,
               "elapsed_s": time.perf_counter() - t_start, "noise_method": noise_method,
               "cpu_count": os.cpu_count()}

@@ -12,13 +12,37 @@ from teleop_sim.run import LINKS, RunConfig, run_job
 
 
 
+def stand_in_rendered_set(out: Path) -> Path:
+    """A checkpoint directory laid out like the rendered set, from the packaged oracle weights
+    stamped ``rendered``: bedroom models, ``{method}-all.pt`` and ``seed1/`` for Incremental3D and
+    Baseline 2. It exercises every comparison leg of the job whether or not the real set is
+    installed (tests/test_checkpoint_sets.py covers the real sets); its numbers mean nothing."""
+    import shutil
+
+    import torch
+
+    from inc3d.train.checkpoint import set_checkpoint_perception
+    from teleop_sim.resources import checkpoint_dir
+
+    (out / "seed1").mkdir(parents=True, exist_ok=True)
+    for m in ("incremental3d", "incremental3d_nocurriculum", "baseline1", "baseline2"):
+        src = checkpoint_dir("oracle") / f"{m}-bedroom.pt"
+        targets = [out / src.name] + ([out / "seed1" / src.name] if m in ("incremental3d", "baseline2") else [])
+        for dst in targets:
+            shutil.copyfile(src, dst)
+            set_checkpoint_perception(dst, "rendered")
+        blob = torch.load(src, weights_only=False)
+        blob["category"] = "all"
+        torch.save(blob, out / f"{m}-all.pt")
+        set_checkpoint_perception(out / f"{m}-all.pt", "rendered")
+    return out
+
+
 @pytest.fixture(scope="module")
 def quick(tmp_path_factory):
     root = tmp_path_factory.mktemp("run")
-    # the oracle set on the rendered robot's sessions, allowed: the learned methods run whether or
-    # not the rendered set is installed (tests/test_checkpoint_sets.py covers the default choice)
     cfg = RunConfig.quick_config(work_dir=str(root / "work"), reports_root=str(root / "reports"),
-                                 workers=2, checkpoint_dir="oracle", allow_perception_mismatch=True)
+                                 workers=2, checkpoint_dir=str(stand_in_rendered_set(root / "rendered")))
     return cfg, run_job(cfg, progress=False)
 
 
@@ -26,11 +50,18 @@ def test_quick_run_writes_logs_results_and_report(quick):
     cfg, record = quick
     work = Path(cfg.work_dir)
     # 2 rooms on the default link, 1 on wifi, 1 in stress mode on the default link
-    assert len(list((work / "logs").glob("*.mcap"))) == 4
+    # + the first room recorded by the oracle robot (the comparison legs)
+    assert len(list((work / "logs").glob("*.mcap"))) == 5
     assert "passthrough" in record["methods"] and not record["failed_units"]
-    assert "incremental3d" in record["methods"] and record["checkpoint_set"] == "oracle"
+    assert "incremental3d" in record["methods"] and record["checkpoint_dir"] == cfg.checkpoint_dir
     assert set(record["stages_s"]) == {"world", "record", "evaluate", "evaluate_links", "noise_sweep", "graph_use",
-                                      "report"}
+                                      "comparisons", "report"}
+    # every comparison leg ran on the first room: oracle robot (5 methods), oracle set (4), all models (4), seed 1 (2)
+    assert set(record["comparisons"]) == {"oracle_robot", "oracle_set", "all_models", "seed1"}
+    for leg, n in (("oracle_robot", 5), ("oracle_set", 4), ("all_models", 4), ("seed1", 2)):
+        assert len(list(Path(record["comparisons"][leg], "units").iterdir())) == n, leg
+    oracle_units = [json.loads(p.read_text()) for p in Path(record["comparisons"]["oracle_robot"]).glob("units/*/session.json")]
+    assert {u["summary"]["perception"] for u in oracle_units} == {"oracle"}
     run = json.loads((work / "results" / "run.json").read_text())
     assert run["elapsed_s"] == record["elapsed_s"] and run["default_link"] == "verizon-lte-up"
     units = list((work / "results" / "units").iterdir())
@@ -40,7 +71,10 @@ def test_quick_run_writes_logs_results_and_report(quick):
     assert len(units) == 3 * len(record["methods"]) + n_other + 8
     text = Path(record["report"]).read_text()
     for title in ("Table 1", "Table 2", "Table 3", "Table 5", "Perception (the robot side)", "Link comparison",
-                  "Stress test", "Provenance", "Graph use: edges and context removed at test time"):
+                  "Stress test", "Provenance", "Graph use: edges and context removed at test time",
+                  "Tables 2 and 3 beside: rendered robot and oracle robot",
+                  "Training on perceived inputs: rendered set against oracle set, same sessions",
+                  "Models trained on all categories (the paper's fourth column)", "Seed spread"):
         assert f"## {title}" in text
     # the graph ablations ran on the default-link sessions with the packaged checkpoints
     gu = pd.read_parquet(work / "results" / "graph_use.parquet")
@@ -48,8 +82,8 @@ def test_quick_run_writes_logs_results_and_report(quick):
     assert {"full", "no_edges", "no_context"} <= set(gu["mode"]) and "sibling_mean" in set(gu["method"])
     assert "| Baseline 2 (local only) | no context | n/a |" in text
     # the default robot is the rendered one: its section, its frames, its measured streams
-    assert record["config"]["perception"] == "rendered" and all(p.name.endswith("__rendered.mcap")
-                                                               for p in (work / "logs").glob("*.mcap"))
+    assert record["config"]["perception"] == "rendered" and all(
+        p.name.endswith("__rendered.mcap") for p in (work / "logs").glob("*.mcap") if "__oracle" not in p.name)
     assert "2 sessions recorded with `--perception rendered` (of 2)" in text  # the default link's
     assert "| visible fraction | nodes | E_pos cm |" in text and "(measured)" in text
     for fn in ("perception_colour.png", "perception_depth.png", "perception_errors.png"):

@@ -18,6 +18,7 @@ import pandas as pd
 
 from teleop_sim.evaluate.provenance import git_commit, machine_info
 from teleop_sim.evaluate.sweep import load_units, read_results
+from teleop_sim.report.comparisons import comparison_sections
 from teleop_sim.report import figures, tables
 from teleop_sim.report.perception import perception_section
 from teleop_sim.report.paper import PAPER_HARDWARE, PAPER_NOTES
@@ -110,6 +111,7 @@ def build_report(results_dir: str | os.PathLike, name: str, reports_root: str | 
                           "missing object (lost on the link, or never emitted by the robot's perception) counts as "
                           "one point at its GT centre and F-score 0."))
     parts.append(_section("Table 4: curriculum ablation", tables.markdown(tables.curriculum_table(objects), 3)))
+    parts.extend(comparison_sections(objects, run, _section))
     graph_use = graph_use_section(results_dir)
     if graph_use:
         parts.append(graph_use)
