@@ -59,7 +59,7 @@ def _obj(i, cls, x, y, yaw=0.2):
 
 def _net(layers=2, seed=2):
     torch.manual_seed(seed)
-    net = SceneGraphNet(ModelConfig(hidden_dim=12, class_dim=4, num_layers=layers, context="cls"), VOCAB, FEAT,
+    net = SceneGraphNet(ModelConfig(hidden_dim=12, class_dim=4, num_layers=layers, context="cls", relation_pool=False), VOCAB, FEAT,
                         NormStats.identity(FEAT)).eval()
     with torch.no_grad():  # make the CLS embedding clearly non-zero
         net.encoder.cls_init.copy_(torch.linspace(-1, 1, 12))
@@ -137,7 +137,7 @@ def test_batched_scenes_equal_one_by_one():
 
 def _decoder_net(yaw_bins):
     torch.manual_seed(0)
-    return SceneGraphNet(ModelConfig(hidden_dim=8, class_dim=4, num_layers=1, yaw_bins=yaw_bins), VOCAB, FEAT,
+    return SceneGraphNet(ModelConfig(hidden_dim=8, class_dim=4, num_layers=1, yaw_bins=yaw_bins, relation_pool=False), VOCAB, FEAT,
                          NormStats.identity(FEAT)).eval()
 
 
@@ -204,7 +204,7 @@ def test_shape_decoder_residual_from_set_outputs_and_layout_detached():
 
 def test_mean_context_is_the_mean_of_each_scenes_new_nodes():
     torch.manual_seed(4)
-    net = SceneGraphNet(ModelConfig(hidden_dim=12, class_dim=4, num_layers=2, context="mean"), VOCAB, FEAT,
+    net = SceneGraphNet(ModelConfig(hidden_dim=12, class_dim=4, num_layers=2, context="mean", relation_pool=False), VOCAB, FEAT,
                         NormStats.identity(FEAT)).eval()
     parts = [GraphPart([31, 8, 2], [Relation(31, 3, 8)]), GraphPart([400], []), GraphPart([5, 6], [Relation(6, 1, 5)])]
     objs = [_obj(31, "table", 1.0, 2.0), _obj(8, "chair", 1.5, 2.2), _obj(2, "lamp", 0.0, 0.0),

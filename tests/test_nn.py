@@ -50,8 +50,11 @@ def _obj(i, cls="chair", x=0.0):
 
 
 def _net(context="cls", layers=2):
+    """The triplet-GCN network alone (relation pooling off: these tests pin the GCN's equivalences;
+    tests/test_relation_pool.py covers the pooling)."""
     torch.manual_seed(1)
-    return SceneGraphNet(ModelConfig(hidden_dim=16, class_dim=4, num_layers=layers, context=context), VOCAB, 4,
+    return SceneGraphNet(ModelConfig(hidden_dim=16, class_dim=4, num_layers=layers, context=context,
+                                     relation_pool=False), VOCAB, 4,
                          NormStats.identity(4)).eval()
 
 

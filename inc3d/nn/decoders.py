@@ -31,6 +31,7 @@ import torch
 from torch import nn
 
 from inc3d.nn.features import BOX_CODE_DIM, NodeFeaturizer
+from inc3d.nn.relation_pool import POOL_DIM
 
 
 def _head(sizes: list[int]) -> nn.Sequential:
@@ -52,6 +53,10 @@ class BoxDecoder(nn.Module):
         yaw_bins: K yaw bins (0: continuous yaw, see the module docstring).
         centre_step: metres per unit of centre correction (residual mode).
         size_step: log-size per unit of size correction (residual mode).
+        relation_pool: the last :data:`POOL_DIM` channels of ``h`` are the pooled input-box
+            differences r of :class:`inc3d.nn.relation_pool.RelationPool`; their size part is
+            added to the log-size directly, and a learned linear map of r (zero at the start) to
+            the centre/size corrections.
 
     Shapes:
         h: (n, H), cls_emb: (n, class_dim), eg: (n, H), boxes_in: (n, 7) -> boxes: (n, 7) and a
@@ -59,9 +64,9 @@ class BoxDecoder(nn.Module):
     """
 
     def __init__(self, hidden_dim: int, class_dim: int, residual: bool = True, yaw_bins: int = 24,
-                 centre_step: float = 0.1, size_step: float = 0.1):
+                 centre_step: float = 0.1, size_step: float = 0.1, relation_pool: bool = False):
         super().__init__()
-        self.residual, self.yaw_bins = residual, int(yaw_bins)
+        self.residual, self.yaw_bins, self.relation_pool = residual, int(yaw_bins), bool(relation_pool)
         self.centre_step, self.size_step = float(centre_step), float(size_step)
         width_in = 2 * hidden_dim + class_dim + BOX_CODE_DIM
         # two sub-heads: centre/size corrections and yaw, so that the yaw classification does
@@ -72,6 +77,7 @@ class BoxDecoder(nn.Module):
         # that the 2H graph inputs add to the gradient
         self.local_net = _head([class_dim + BOX_CODE_DIM, hidden_dim, hidden_dim, 6])
         self.yaw_net = _head([width_in, hidden_dim, hidden_dim, 2 * self.yaw_bins if self.yaw_bins else 2])
+        self.pool_net = nn.Linear(POOL_DIM, 6) if self.relation_pool else None
         if self.yaw_bins:
             width = 2 * math.pi / self.yaw_bins
             self.register_buffer("bin_centres", torch.arange(self.yaw_bins, dtype=torch.float32) * width)
@@ -95,6 +101,9 @@ class BoxDecoder(nn.Module):
             self.net[-1].bias.zero_()
             self.local_net[-1].bias.zero_()
             self.yaw_net[-1].bias.zero_()
+            if self.pool_net is not None:
+                self.pool_net.weight.zero_()
+                self.pool_net.bias.zero_()
             if self.residual:
                 self.net[-1].weight.zero_()
                 self.local_net[-1].weight.zero_()
@@ -107,7 +116,13 @@ class BoxDecoder(nn.Module):
                 boxes_in: torch.Tensor) -> tuple[torch.Tensor, dict]:
         code = feat.box_code(boxes_in)
         x = torch.cat([h, cls_emb, eg, code], dim=1)
-        d = torch.cat([self.net(x) + self.local_net(torch.cat([cls_emb, code], dim=1)), self.yaw_net(x)], dim=1)
+        d6 = self.net(x) + self.local_net(torch.cat([cls_emb, code], dim=1))
+        if self.pool_net is not None:
+            r = h[:, -POOL_DIM:]
+            # r[:, 3:6] is a log-size difference in units of log_size_std
+            direct = r[:, 3:6] * (feat.log_size_std / self.size_step if self.residual else 1.0)
+            d6 = d6 + self.pool_net(r) + torch.cat([torch.zeros_like(direct), direct], dim=1)
+        d = torch.cat([d6, self.yaw_net(x)], dim=1)
         aux: dict = {}
         if self.residual:
             centre = boxes_in[:, :3] + d[:, :3] * self.centre_step

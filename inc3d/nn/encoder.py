@@ -20,6 +20,13 @@ dict, and only the linked entries are gathered).
 cache (``old_states`` empty).
 
 Layout of the local node index: ``[new nodes (n)] [CLS nodes (c)] [old nodes (m)]``.
+
+**Input row (relation options).** With ``edge_geometry`` or ``relation_pool`` (see
+:class:`inc3d.nn.ModelConfig`) the states of a node get one extra *leading* row, its input row
+``[box_code (10), q (H - 10)]`` (the input box code and a learned projection of its class and
+shape feature), so that a cached old node still carries its *input box* and a new node can compare
+its own box with it. The states are then (n, L+2, H): row 0 the input row, rows 1..L+1 the layer
+embeddings; without the options they are (n, L+1, H) as before (old checkpoints).
 """
 
 from __future__ import annotations
@@ -31,6 +38,8 @@ import torch
 from torch import nn
 
 from inc3d.graph import Relation
+from inc3d.nn.features import BOX_CODE_DIM
+from inc3d.nn.relation_pool import POOL_DIM, RelationPool
 from inc3d.nn.triplet_gcn import TripletGCNConv
 
 
@@ -45,19 +54,34 @@ class SceneGraphEncoder(nn.Module):
     Shapes:
         - x_new: (n, H) layer-0 vectors of the new nodes; cls_in: (c, H); old_states: (m, L+1, H);
           edge_index: (2, E) in the local layout; edge_pred: (E,) long.
-        - output: new_states (n, L+1, H) (all layers, for the cache), cls_out (c, H).
+        - output: new_states (n, L+1, H) (all layers, for the cache), cls_out (c, H); with the
+          relation options (n, L+2, H) and old_states (m, L+2, H) (leading input row, see above).
+        - edge_geometry: append to each edge's g1 input the object's input box code minus the
+          subject's (``ModelConfig.edge_geometry``); relation_pool: the last
+          :data:`~inc3d.nn.relation_pool.POOL_DIM` channels of the final embeddings are the pooled
+          input-box differences of :class:`inc3d.nn.relation_pool.RelationPool`.
     """
 
-    def __init__(self, num_predicates: int, hidden_dim: int, num_layers: int):
+    def __init__(self, num_predicates: int, hidden_dim: int, num_layers: int, edge_geometry: bool = False,
+                 relation_pool: bool = False):
         super().__init__()
         if num_layers < 1:
             raise ValueError(f"num_layers must be >= 1, got {num_layers}")
         self.num_predicates, self.hidden_dim, self.num_layers = num_predicates, hidden_dim, num_layers
+        self.edge_geometry, self.relation_pool = bool(edge_geometry), bool(relation_pool)
         self.cls_predicate = num_predicates
         self.pred_emb = nn.Embedding(num_predicates + 1, hidden_dim)
-        self.layers = nn.ModuleList([TripletGCNConv(hidden_dim, hidden_dim, hidden_dim) for _ in range(num_layers)])
+        pair_dim = BOX_CODE_DIM if self.edge_geometry else 0
+        self.layers = nn.ModuleList([TripletGCNConv(hidden_dim, hidden_dim, hidden_dim, pair_dim)
+                                     for _ in range(num_layers)])
         self.cls_init = nn.Parameter(torch.zeros(hidden_dim))
+        self.pool = RelationPool(hidden_dim, num_predicates) if self.relation_pool else None
         self.reset_parameters()
+
+    @property
+    def input_rows(self) -> int:
+        """1 when the states carry the leading input row (relation options), else 0."""
+        return int(self.edge_geometry or self.relation_pool)
 
     def reset_parameters(self):
         self.pred_emb.reset_parameters()
@@ -65,26 +89,49 @@ class SceneGraphEncoder(nn.Module):
             layer.reset_parameters()
         with torch.no_grad():
             self.cls_init.normal_(0.0, 0.1)
+        if self.pool is not None:
+            self.pool.reset_parameters()
 
     def forward(self, x_new: torch.Tensor, edge_index: torch.Tensor, edge_pred: torch.Tensor,
-                cls_in: torch.Tensor | None = None, old_states: torch.Tensor | None = None
+                cls_in: torch.Tensor | None = None, old_states: torch.Tensor | None = None,
+                raw_new: torch.Tensor | None = None, group: torch.Tensor | None = None
                 ) -> tuple[torch.Tensor, torch.Tensor]:
+        """raw_new: (n, H) input rows (needed with the relation options); group: (n,) long, equal
+        for new nodes of one scene and class (relation pooling's in-update candidates)."""
         n, h = x_new.shape
         cls_in = x_new.new_zeros((0, h)) if cls_in is None else cls_in
         c = cls_in.shape[0]
+        k = self.input_rows
         if old_states is not None and old_states.shape[0] > 0:
-            if old_states.shape[1:] != (self.num_layers + 1, h):
-                raise ValueError(f"old_states must have shape (m, {self.num_layers + 1}, {h}), "
+            if old_states.shape[1:] != (self.num_layers + 1 + k, h):
+                raise ValueError(f"old_states must have shape (m, {self.num_layers + 1 + k}, {h}), "
                                  f"got {tuple(old_states.shape)}")
         else:
             old_states = None
+        raw = None
+        if k:
+            if raw_new is None or raw_new.shape != (n, h):
+                raise ValueError(f"raw_new must have shape ({n}, {h}) with the relation options, got "
+                                 f"{None if raw_new is None else tuple(raw_new.shape)}")
+            parts = [raw_new, x_new.new_zeros((c, h))]
+            if old_states is not None:
+                parts.append(old_states[:, 0])
+            raw = torch.cat(parts)
+        pair = None
+        if self.edge_geometry:
+            code = raw[:, :BOX_CODE_DIM]
+            pair = code.index_select(0, edge_index[1]) - code.index_select(0, edge_index[0])
+            pair = pair * (edge_pred < self.num_predicates).to(pair.dtype)[:, None]  # 0 on cls edges
         act = torch.cat([x_new, cls_in]) if c else x_new
         e = self.pred_emb(edge_pred)
-        states = [x_new]
+        states = [raw_new, x_new] if k else [x_new]
         for l, layer in enumerate(self.layers):
-            x = act if old_states is None else torch.cat([act, old_states[:, l]])
-            act, e = layer(x, e, edge_index, num_active=n + c)
+            x = act if old_states is None else torch.cat([act, old_states[:, l + k]])
+            act, e = layer(x, e, edge_index, num_active=n + c, pair=pair)
             states.append(act[:n])
+        if self.pool is not None:
+            r = self.pool(raw, n, edge_index, edge_pred, group)
+            states[-1] = torch.cat([states[-1][:, :h - POOL_DIM], r], dim=1)
         return torch.stack(states, dim=1), act[n:]
 
     def __repr__(self) -> str:

@@ -47,18 +47,22 @@ class TripletGCNConv(nn.Module):
         node_dim: width of the node vectors (input = output, because of the residual).
         edge_dim: width of the edge vectors (input = output).
         hidden_dim: width of the messages and of the MLP hidden layers (default: node_dim).
+        pair_dim: width of an optional per-edge *pair* input appended to :math:`g_1`'s input
+            (``ModelConfig.edge_geometry``: the object's input box code minus the subject's);
+            0 (default) is sg2im's layer.
 
     Shapes:
         - x: (N, node_dim); edge_attr: (E, edge_dim); edge_index: (2, E) long, rows
-          (subject, object) indexing x; num_active: int A <= N (default N).
+          (subject, object) indexing x; num_active: int A <= N (default N); pair: (E, pair_dim)
+          when ``pair_dim > 0``.
         - output: (A, node_dim) updated active nodes, (E, edge_dim) updated edges.
     """
 
-    def __init__(self, node_dim: int, edge_dim: int, hidden_dim: int | None = None):
+    def __init__(self, node_dim: int, edge_dim: int, hidden_dim: int | None = None, pair_dim: int = 0):
         super().__init__()
         hidden_dim = hidden_dim or node_dim
-        self.node_dim, self.edge_dim, self.hidden_dim = node_dim, edge_dim, hidden_dim
-        self.g1 = _mlp([2 * node_dim + edge_dim, hidden_dim, 2 * hidden_dim + edge_dim], final_relu=True)
+        self.node_dim, self.edge_dim, self.hidden_dim, self.pair_dim = node_dim, edge_dim, hidden_dim, int(pair_dim)
+        self.g1 = _mlp([2 * node_dim + edge_dim + self.pair_dim, hidden_dim, 2 * hidden_dim + edge_dim], final_relu=True)
         self.g2 = _mlp([hidden_dim, hidden_dim, node_dim], final_relu=False)
         self.reset_parameters()
 
@@ -68,7 +72,8 @@ class TripletGCNConv(nn.Module):
                 m.reset_parameters()
 
     def forward(self, x: torch.Tensor, edge_attr: torch.Tensor, edge_index: torch.Tensor,
-                num_active: int | None = None) -> tuple[torch.Tensor, torch.Tensor]:
+                num_active: int | None = None, pair: torch.Tensor | None = None
+                ) -> tuple[torch.Tensor, torch.Tensor]:
         n = x.shape[0]
         a = n if num_active is None else int(num_active)
         if x.dim() != 2 or x.shape[1] != self.node_dim:
@@ -83,7 +88,13 @@ class TripletGCNConv(nn.Module):
             rho = x.new_zeros((a, h))
             return x_act + self.g2(rho), edge_attr
         s, o = edge_index[0], edge_index[1]
-        t = self.g1(torch.cat([x.index_select(0, s), edge_attr, x.index_select(0, o)], dim=1))
+        parts = [x.index_select(0, s), edge_attr, x.index_select(0, o)]
+        if self.pair_dim:
+            if pair is None or pair.shape != (edge_attr.shape[0], self.pair_dim):
+                raise ValueError(f"pair must have shape (E={edge_attr.shape[0]}, {self.pair_dim}), got "
+                                 f"{None if pair is None else tuple(pair.shape)}")
+            parts.append(pair)
+        t = self.g1(torch.cat(parts, dim=1))
         psi_s, e_new, psi_o = t[:, :h], t[:, h:h + self.edge_dim], t[:, h + self.edge_dim:]
         ends = torch.cat([s, o])
         msgs = torch.cat([psi_s, psi_o])

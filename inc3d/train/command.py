@@ -35,6 +35,8 @@ def register(subparsers) -> None:
     p.add_argument("--hidden", type=int, default=ModelConfig.hidden_dim, help="hidden width H")
     p.add_argument("--layers", type=int, default=ModelConfig.num_layers, help="triplet GCN layers")
     p.add_argument("--absolute", action="store_true", help="decoders predict absolute boxes, not corrections")
+    p.add_argument("--relation-pool", choices=["on", "edges", "off"], default="on",
+                   help="relation pooling (docs/model.md): over edges and same-class nodes of an update, edges only, or off")
     p.add_argument("--noise-scale", type=float, default=1.0,
                    help="multiply the default input noise (0: the paper's autoencoder)")
     p.add_argument("--ramp", type=float, default=CurriculumConfig.ramp_fraction,
@@ -69,7 +71,8 @@ def _config(args: argparse.Namespace, base: InputNoiseConfig, s: float) -> Train
     return TrainConfig(
         data=args.data, category=args.category, method=args.method, epochs=args.epochs, seed=args.seed,
         out=args.out, lr=args.lr, batch_size=args.batch_size, weight_decay=args.weight_decay,
-        model=ModelConfig(hidden_dim=args.hidden, num_layers=args.layers, residual=not args.absolute),
+        model=ModelConfig(hidden_dim=args.hidden, num_layers=args.layers, residual=not args.absolute,
+                          relation_pool=args.relation_pool != "off", pool_same_class=args.relation_pool == "on"),
         loss=LossWeights(yaw_ce=args.yaw_ce, retrieval=args.retrieval, retrieval_tau=args.retrieval_tau), noise=noise, curriculum=CurriculumConfig(ramp_fraction=args.ramp), max_train_rooms=args.max_rooms, max_val_rooms=args.max_val_rooms,
         max_minutes=args.max_minutes, num_threads=args.threads, progress=not args.no_progress,
     )
