@@ -18,10 +18,12 @@ COMMAND_MODULES = [
     "teleop_sim.world.command",
     "teleop_sim.evaluate.command",
     "teleop_sim.evaluate.score",
+    "teleop_sim.evaluate.graph_use",
     "teleop_sim.report.command",
     "teleop_sim.run",
     "teleop_sim.record",
     "teleop_sim.inspect",
+    "teleop_sim.perception_data",
 ]
 
 
