@@ -167,7 +167,9 @@ def test_context_free_view_and_inapplicable_ablations():
         GraphAblation(PassthroughGenerator(), "no_context")
     with pytest.raises(ValueError, match="unknown graph ablation 'no_cls'; expected one of: full, no_edges"):
         GraphAblation(Recorder(), "no_cls")
-    assert applicable_modes("baseline2") == ["full", "no_edges"] and "no_context" in applicable_modes("baseline1")
+    assert applicable_modes("baseline2") == ["full", "no_edges", "no_graph"] and "no_context" in applicable_modes("baseline1")
+    with pytest.raises(AblationNotApplicable, match="no network"):
+        GraphAblation(PassthroughGenerator(), "no_graph")
 
 
 def test_plugin_factories(tmp_path):
@@ -247,8 +249,9 @@ def test_measure_session_and_tables():
     df = pd.DataFrame(rows)
     assert set(spent) == {"passthrough", "incremental3d", "baseline2"}
     assert sorted(set(zip(df["method"], df["mode"]))) == [
-        ("baseline2", "full"), ("baseline2", "no_edges"), ("incremental3d", "full"), ("incremental3d", "no_context"),
-        ("incremental3d", "no_edges"), ("passthrough", "full"), (SIBLING_MEAN, "full")]
+        ("baseline2", "full"), ("baseline2", "no_edges"), ("baseline2", "no_graph"), ("incremental3d", "full"),
+        ("incremental3d", "no_context"), ("incremental3d", "no_edges"), ("incremental3d", "no_graph"),
+        ("passthrough", "full"), (SIBLING_MEAN, "full")]
     assert (df.groupby(["method", "mode"]).size() == 7).all()
     t = graph_use_table(df).set_index(["method", "ablation"])
     assert t.loc[("Baseline 2 (local only)", "no context"), "objects"] == "n/a"
@@ -265,3 +268,28 @@ def test_measure_session_and_tables():
     assert sib.loc[("Passthrough (robot estimates)", "no sibling"), "objects"] == 2
     text = markdown_tables(df)
     assert "71.4 % of the robot's paired objects" in text and "| Incremental3D | no edges | 7 |" in text
+
+
+def test_no_graph_also_switches_off_the_same_class_pooling():
+    """Two nightstands arrive in one update: with edges removed the relation pooling still pairs
+    them (same class, same update); no_graph removes that too and runs exactly as the same weights
+    with ``pool_same_class=False`` and no edges."""
+    import dataclasses
+
+    from inc3d.methods.ablation import pool_free_net
+
+    net = _net("cls")
+    assert net.config.relation_pool and net.config.pool_same_class
+    objs = [_obj(1, "nightstand", [1.3, 0.9, 0.3], [0.5, 0.4, 0.6]), _obj(2, "nightstand", [1.3, -0.9, 0.3], [0.6, 0.5, 0.7]),
+            _obj(0, "double_bed", [0, 0, 0.3], [2.0, 1.6, 0.6])]
+    ups = [IncrementalUpdate("s", 0, objs, [Relation(1, 0, 0), Relation(2, 0, 0)])]
+    no_edges = _play(GraphAblation(IncrementalGenerator(net, name="incremental3d"), "no_edges"), ups)
+    no_graph = _play(GraphAblation(IncrementalGenerator(net, name="incremental3d"), "no_graph"), ups)
+    view = pool_free_net(net)
+    assert view.config.pool_same_class is False and net.config.pool_same_class is True
+    assert next(view.parameters()) is next(net.parameters())
+    bare = _play(IncrementalGenerator(view, name="incremental3d"),
+                 [dataclasses.replace(ups[0], new_relations=[])])
+    for i in (1, 2):
+        np.testing.assert_allclose(no_graph[i], bare[i], atol=1e-6)
+    assert max(np.abs(no_edges[i] - no_graph[i]).max() for i in (1, 2)) > 1e-4

@@ -16,6 +16,11 @@ nothing else (same checkpoint, same updates, same retrieval):
   onto a *view* of its network (:func:`context_free_net`: the same parameters and modules, the
   config's ``context`` set to ``"none"``). Baseline 2 has no context (E_g = 0 already) and a
   plug-in has no known network: both raise :class:`AblationNotApplicable`.
+- ``"no_graph"``: ``no_edges`` and, for a network with relation pooling over the same-class
+  nodes of an update (``ModelConfig.pool_same_class``, docs/model.md), that pooling switched off
+  too (a view of the network, as for ``no_context``): no node sees another except through the
+  context. For a network without relation pooling it is the same as ``no_edges``; for a plug-in
+  (no known network) it raises :class:`AblationNotApplicable`.
 
 Build one with :func:`make_ablated` (a registered method name and a mode), or wrap a generator
 you have: ``GraphAblation(make_method("incremental3d", ...), "no_edges")``. The evaluator reaches
@@ -33,7 +38,7 @@ from inc3d.graph import IncrementalUpdate, PlacedObject
 from inc3d.methods.base import METHODS, Generator, make_method
 
 #: ablation modes, the reference first
-MODES = ("full", "no_edges", "no_context")
+MODES = ("full", "no_edges", "no_context", "no_graph")
 
 
 class AblationNotApplicable(ValueError):
@@ -58,6 +63,28 @@ def context_free_net(net):
     return view
 
 
+def pool_free_net(net):
+    """A view of ``net`` without relation pooling over the same-class nodes of an update
+    (``config.pool_same_class`` False; pooling over edges stays, and with no edges pools nothing).
+    Same parameters and modules as ``net``, which is not modified (see :func:`context_free_net`)."""
+    view = copy.copy(net)
+    view.config = dataclasses.replace(net.config, pool_same_class=False)
+    return view
+
+
+def _without_pooling(generator):
+    name = getattr(generator, "name", type(generator).__name__)
+    net = getattr(generator, "net", None)
+    config = getattr(net, "config", None)
+    if config is None or not hasattr(config, "pool_same_class"):
+        raise AblationNotApplicable(f"method {name!r}: no network whose relations could be removed "
+                                    f"(no_graph needs a generator over an inc3d.nn.SceneGraphNet)")
+    gen = copy.copy(generator)
+    gen.net = pool_free_net(net)
+    gen.reset()
+    return gen
+
+
 def _without_context(generator):
     name = getattr(generator, "name", type(generator).__name__)
     net = getattr(generator, "net", None)
@@ -75,7 +102,8 @@ def _without_context(generator):
 
 
 class GraphAblation(Generator):
-    """A generator that sees no edges (``no_edges``) or runs without context (``no_context``).
+    """A generator that sees no edges (``no_edges``), runs without context (``no_context``) or
+    sees no other node except through the context (``no_graph``).
 
     Args:
         generator: a built generator (:func:`inc3d.methods.make_method`, or any object with
@@ -97,7 +125,7 @@ class GraphAblation(Generator):
         if mode not in MODES:
             raise ValueError(f"unknown graph ablation {mode!r}; expected one of: {', '.join(MODES)}")
         self.mode = mode
-        self.inner = _without_context(generator) if mode == "no_context" else generator
+        self.inner = {"no_context": _without_context, "no_graph": _without_pooling}.get(mode, lambda g: g)(generator)
         self.name = getattr(generator, "name", type(generator).__name__)
         self.checkpoint = getattr(generator, "checkpoint", None)
         self.reset()
@@ -107,7 +135,7 @@ class GraphAblation(Generator):
         self.inner.reset(scene_id)
 
     def apply(self, update: IncrementalUpdate) -> list[PlacedObject]:
-        if self.mode == "no_edges" and update.new_relations:
+        if self.mode in ("no_edges", "no_graph") and update.new_relations:
             self.n_relations_dropped += len(update.new_relations)
             update = dataclasses.replace(update, new_relations=[])  # a new update: the caller's stays intact
             if not update.new_objects:
@@ -123,7 +151,7 @@ def applicable_modes(method: str) -> list[str]:
     spec = METHODS.get(method)
     if spec is None or not spec.trainable:
         return ["full", "no_edges"]
-    return list(MODES) if spec.context != "none" else ["full", "no_edges"]
+    return list(MODES) if spec.context != "none" else ["full", "no_edges", "no_graph"]
 
 
 def make_ablated(name: str, mode: str, checkpoint_dir: str | os.PathLike = "checkpoints", category: str = "all",

@@ -1,10 +1,12 @@
 """``teleop-sim graph-use``: does a learned method use the graph? Measured at test time on logs.
 
 For each log and each learned method (default: every registered method made from a checkpoint)
-the session is replayed noise-free three times through the same checkpoint
+the session is replayed noise-free four times through the same checkpoint
 (:class:`inc3d.methods.ablation.GraphAblation`): ``full``; ``no_edges`` (every relation dropped
 from every update, nodes unchanged); ``no_context`` (no CLS node and E_g = 0, as Baseline 2 runs a
-network; Baseline 1: its mean-of-embeddings context set to 0; Baseline 2 has none: n/a). The
+network; Baseline 1: its mean-of-embeddings context set to 0; Baseline 2 has none: n/a);
+``no_graph`` (no edges and no relation pooling over the same-class nodes of an update: a node sees
+the others only through the context; equal to ``no_edges`` for a network without pooling). The
 passthrough (the robot's own boxes) is replayed once. Only the final scene is scored, as in the
 evaluator's ``objects`` table: each ground-truth object is paired with the robot node it came from
 (:meth:`teleop_sim.evaluate.session.SessionData.pairing`: the diagnostics of a rendered log, the
@@ -289,7 +291,8 @@ def sibling_table(rows):
 
     Columns: ``method``, ``group`` (``with sibling`` / ``no sibling``), ``objects``, ``E_pos cm``,
     ``E_size cm``, ``E_ang deg``, ``retrieval %``, and for the learned methods ``ΔE_size cm no
-    edges`` / ``ΔE_size cm no context`` (the size-error change of the ablations within the group).
+    edges`` / ``ΔE_size cm no context`` / ``ΔE_size cm no graph`` (the size-error change of the
+    ablations within the group).
     """
     import pandas as pd
 
@@ -307,7 +310,7 @@ def sibling_table(rows):
             row = {"method": names.get(m, label(m)), "group": group, "objects": int(len(g)),
                    "E_pos cm": _mean(g["e_pos_cm"]), "E_size cm": _mean(g["e_size_cm"]),
                    "E_ang deg": _mean(g["e_ang_deg"]), "retrieval %": 100 * _mean(g["same_asset"])}
-            for mode in ("no_edges", "no_context"):
+            for mode in ("no_edges", "no_context", "no_graph"):
                 ab = rows[(rows["method"] == m) & (rows["mode"] == mode) & (rows["has_sibling"] == flag)]
                 col = f"ΔE_size cm {mode.replace('_', ' ')}"
                 if ab.empty:
@@ -327,7 +330,7 @@ def sibling_share(rows) -> float:
 
 #: decimals per column-name suffix in the markdown tables (first match wins: the deltas first)
 DIGITS = {"ΔE_pos cm": 4, "ΔE_size cm": 4, "ΔE_ang deg": 4, "Δretrieval %": 2, "|Δyaw| deg": 4, "no edges": 4,
-          "no context": 4, "mm": 3, "cm": 2, "deg": 2, "%": 1}
+          "no context": 4, "no graph": 4, "mm": 3, "cm": 2, "deg": 2, "%": 1}
 
 
 def markdown_tables(rows) -> str:

@@ -12,7 +12,7 @@ set -euo pipefail
 DATA=${1:-data/world_big}
 OUT=${2:-$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)}
 PERC="$DATA/perceived/rendered"
-ROOMS=${ROOMS:-2000}
+ROOMS=${ROOMS:-1000}  # perceived training rooms per category (the packaged set: 1000)
 for c in bedroom livingroom diningroom; do
   if [ ! -f "$DATA/relationships_${c}_train.json" ]; then
     python -m teleop_sim.cli world --category "$c" --rooms 2000 --seed 0 --out "$DATA"
@@ -24,7 +24,7 @@ done
 epochs() { case "$1" in all) echo "${EPOCHS_ALL:-4}";; *) echo "${EPOCHS:-10}";; esac; }
 run() {  # method category seed out
   python -m inc3d.cli train --data "$DATA" --perceived "$PERC" --category "$2" --method "$1" --epochs "$(epochs "$2")" \
-    --seed "$3" --lr 3e-3 --batch-size 8 --max-val-rooms 100 --retrieval 0.2 --retrieval-tau 0.1 --out "$4" --no-progress
+    --seed "$3" --lr 3e-3 --batch-size 8 --max-rooms "$ROOMS" --max-val-rooms 100 --retrieval 0.2 --retrieval-tau 0.1 --out "$4" --no-progress
 }
 worker() { for job in "$@"; do IFS=: read -r m c s <<<"$job"; d="$OUT"; [ "$s" = 0 ] || d="$OUT/seed$s"; run "$m" "$c" "$s" "$d"; done; }
 worker incremental3d:all:0 incremental3d:livingroom:0 baseline2:livingroom:0 incremental3d:bedroom:0 baseline2:bedroom:0 \
