@@ -16,7 +16,7 @@ fi
 epochs() { case "$1" in bedroom) echo 20;; diningroom) echo 16;; livingroom) echo 12;; *) echo 12;; esac; }
 run() {  # method category
   python -m inc3d.cli train --data "$DATA" --category "$2" --method "$1" --epochs "$(epochs "$2")" --seed 0 \
-    --lr 3e-3 --batch-size 8 --max-val-rooms 100 --retrieval 0.2 --retrieval-tau 0.1 --out "$OUT" --no-progress
+    --lr 3e-3 --batch-size 8 --max-val-rooms 100 --retrieval 0.2 --retrieval-tau 0.1 --relation-pool off --out "$OUT" --no-progress
 }
 worker() { for job in "$@"; do run "${job%%:*}" "${job##*:}"; done; }
 worker incremental3d:livingroom baseline2:livingroom incremental3d:bedroom baseline2:bedroom \
