@@ -28,8 +28,8 @@ run() {  # method category seed out
 }
 worker() { for job in "$@"; do IFS=: read -r m c s <<<"$job"; d="$OUT"; [ "$s" = 0 ] || d="$OUT/seed$s"; run "$m" "$c" "$s" "$d"; done; }
 worker incremental3d:all:0 incremental3d:livingroom:0 baseline2:livingroom:0 incremental3d:bedroom:0 baseline2:bedroom:0 \
-       baseline1:diningroom:0 baseline1:bedroom:0 baseline2:all:0 incremental3d:livingroom:1 baseline2:diningroom:1 &
+       baseline1:diningroom:0 baseline1:bedroom:0 baseline2:all:0 incremental3d:livingroom:1 baseline2:diningroom:1 incremental3d:diningroom:1 &
 worker incremental3d_nocurriculum:all:0 baseline1:all:0 incremental3d_nocurriculum:livingroom:0 incremental3d:diningroom:0 \
        incremental3d_nocurriculum:diningroom:0 baseline2:diningroom:0 incremental3d_nocurriculum:bedroom:0 baseline1:livingroom:0 \
-       incremental3d:bedroom:1 baseline2:bedroom:1 incremental3d:diningroom:1 baseline2:livingroom:1 &
+       incremental3d:bedroom:1 baseline2:bedroom:1 baseline2:livingroom:1 &
 wait
