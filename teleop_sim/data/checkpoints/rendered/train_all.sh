@@ -22,9 +22,11 @@ for c in bedroom livingroom diningroom; do
   python -m teleop_sim.cli perceive --data "$DATA" --category "$c" --split train --rooms "$ROOMS" --out "$PERC" --workers 2 --quiet
 done
 epochs() { case "$1" in all) echo "${EPOCHS_ALL:-4}";; *) echo "${EPOCHS:-10}";; esac; }
-run() {  # method category seed out
+run() {  # method category seed out; appends "method category seed wall_s" to OUT/train_times.tsv
+  local t0=$SECONDS
   python -m inc3d.cli train --data "$DATA" --perceived "$PERC" --category "$2" --method "$1" --epochs "$(epochs "$2")" \
     --seed "$3" --lr 3e-3 --batch-size 8 --max-rooms "$ROOMS" --max-val-rooms 100 --retrieval 0.2 --retrieval-tau 0.1 --out "$4" --no-progress
+  printf '%s\t%s\t%s\t%s\n' "$1" "$2" "$3" "$((SECONDS - t0))" >> "$OUT/train_times.tsv"
 }
 worker() { for job in "$@"; do IFS=: read -r m c s <<<"$job"; d="$OUT"; [ "$s" = 0 ] || d="$OUT/seed$s"; run "$m" "$c" "$s" "$d"; done; }
 worker incremental3d:all:0 incremental3d:livingroom:0 baseline2:livingroom:0 incremental3d:bedroom:0 baseline2:bedroom:0 \
