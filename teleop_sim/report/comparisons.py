@@ -89,6 +89,29 @@ def seed_table(seed0: pd.DataFrame, seed1: pd.DataFrame,
     return pd.DataFrame(rows)
 
 
+def ordering(main: pd.DataFrame, spread: dict[str, float], column: str) -> str:
+    """The methods of ``main`` (category ``all`` rows) ordered by ``column``, best first, joined
+    by ``<``, or by ``≈`` where two neighbours differ by less than ``spread[column]`` (the larger
+    seed half-range of that column; 0 when unknown)."""
+    rows = main[main["category"] == "all"].sort_values(column)
+    tol = spread.get(column, 0.0)
+    parts = []
+    prev = None
+    for _, r in rows.iterrows():
+        if prev is not None:
+            parts.append("≈" if abs(r[column] - prev) < tol else "<")
+        parts.append(f"{tables.label(r['method'])} ({r[column]:.2f})")
+        prev = r[column]
+    return " ".join(parts)
+
+
+def seed_half_ranges(seed0: pd.DataFrame, seed1: pd.DataFrame, columns) -> dict[str, float]:
+    """Per column, the largest half-difference between the two seeds over the (method, category)
+    rows of both (category ``all`` included)."""
+    both = seed0.merge(seed1, on=["method", "category"], suffixes=(" s0", " s1"), how="inner")
+    return {c: float((both[f"{c} s0"] - both[f"{c} s1"]).abs().max() / 2) if len(both) else 0.0 for c in columns}
+
+
 def comparison_sections(main_objects: pd.DataFrame, run: dict, section) -> list[str]:
     """The report sections of the comparison legs named in ``run['comparisons']`` (absent: none).
 
@@ -128,8 +151,9 @@ def comparison_sections(main_objects: pd.DataFrame, run: dict, section) -> list[
             "Training on perceived inputs: rendered set against oracle set, same sessions", tables.markdown(t, **fmt),
             f"The rendered robot's sessions ({len(sess)}) played through the checkpoints trained on what the rendered "
             "robot perceives in the training rooms (`rendered` set) and through those trained on ground truth "
-            "with Gaussian noise (`oracle` set, evaluated with `--allow-perception-mismatch`). Same network, "
-            "same rooms, same loss; only the training inputs differ."))
+            "with Gaussian noise (`oracle` set, evaluated with `--allow-perception-mismatch`). Same training "
+            "rooms, same loss; the inputs differ, and the rendered set's network has relation pooling "
+            "(docs/model.md), which the oracle set predates."))
 
     o = _objects(legs["all_models"]) if "all_models" in legs else None
     if o is not None and len(main):
@@ -149,8 +173,14 @@ def comparison_sections(main_objects: pd.DataFrame, run: dict, section) -> list[
         s0 = accuracy_by_method(main_objects, sess)
         s1 = accuracy_by_method(o)
         s0 = s0[s0["method"].isin(set(s1["method"]))]
+        cols = ("E_pos cm", "E_size cm", "E_ang deg")
+        spread = seed_half_ranges(s0, s1, cols)
+        order = "\n".join(f"- {c}: {ordering(main, spread, c)}" for c in cols)
         out.append(section(
-            "Seed spread", tables.markdown(seed_table(s0, s1)),
+            "Seed spread", tables.markdown(seed_table(s0, s1))
+            + "\n\nOrdering of the methods on all the main sessions (mean over the objects of every category, best "
+              "first; `≈` where two neighbours differ by less than the largest seed half-range of that error, "
+            + ", ".join(f"{c} {spread[c]:.2f}" for c in cols) + "):\n\n" + order,
             "Incremental3D and Baseline 2 trained twice on the same perceived training rooms with seeds 0 (the "
             "packaged set) and 1 (`rendered/seed1/`), evaluated on the same sessions: mean ± half the difference. "
             "A difference between two methods smaller than this spread is not a ranking."))
