@@ -75,18 +75,27 @@ def test_packaged_oracle_set_is_stamped_oracle_and_runs():
 
 
 def test_packaged_rendered_set_loads_and_runs():
+    """The rendered set: 16 models (4 methods x 3 categories + all) and a second seed of
+    Incremental3D and Baseline 2 per category, all trained on perceived inputs with relation pooling."""
     root = resources.checkpoint_dir("rendered")
-    if not root.is_dir():
-        pytest.skip(f"the rendered checkpoint set is not in this build yet ({root} absent); "
-                    "test_a_tiny_rendered_checkpoint_loads_and_runs covers loading")
     paths = sorted(root.glob("*.pt"))
-    assert {p.stem.rsplit("-", 1)[1] for p in paths} >= {"bedroom", "livingroom", "diningroom", "all"}
+    if not paths:  # TEMPORARY while the set trains; removed with the commit that adds it
+        pytest.skip(f"no rendered checkpoints in {root} yet")
+    assert {p.stem for p in paths} == {f"{m}-{c}" for m in TRAINED for c in ("bedroom", "livingroom", "diningroom", "all")}
+    seeds = sorted((root / "seed1").glob("*.pt"))
+    assert {p.stem for p in seeds} == {f"{m}-{c}" for m in ("incremental3d", "baseline2")
+                                       for c in ("bedroom", "livingroom", "diningroom")}
     ups = _updates()
-    for path in paths:
+    for path in paths + seeds:
         method, category = path.stem.rsplit("-", 1)
-        gen = make_method(method, checkpoint_dir=root, category=category, perception="rendered")
-        assert gen.checkpoint["perception"] == "rendered"
+        meta = read_checkpoint_meta(path)
+        assert meta["perception"] == "rendered" and meta["train_config"]["perceived"], path.name
+        gen = make_method(method, checkpoint_dir=path.parent, category=category, perception="rendered")
+        assert gen.checkpoint["perception"] == "rendered" and gen.net.config.relation_pool
         assert len(_run(gen, ups)) == 6
+    with pytest.raises(CheckpointError, match=r"baseline2-all.pt: checkpoint trained for the rendered robot, "
+                                              r"but it is loaded for oracle perception"):
+        make_method("baseline2", checkpoint_dir=root, category="all", perception="oracle")
 
 
 def test_a_tiny_rendered_checkpoint_loads_and_runs(tmp_path):
