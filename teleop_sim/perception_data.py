@@ -124,19 +124,27 @@ def run_perceive(args) -> int:
           f"already in {path}, {len(todo)} to do with {args.workers} worker(s)", flush=True)
     start, n_ok, problems = time.perf_counter(), 0, []
     if todo:
-        with open(path, "a", encoding="utf-8") as fh, local_pool(args.workers) as pool:
-            jobs = pool.map(_perceive_job, [(s, args.seed, str(assets_dir)) for s in todo], chunksize=4)
-            for k, (scene_id, line, problem) in enumerate(jobs, 1):
-                if line is not None:
-                    fh.write(line + "\n")
-                    fh.flush()
-                    n_ok += 1
-                if problem:
-                    problems.append(problem)
-                    print(f"perceive: skipped {problem}", file=sys.stderr, flush=True)
-                if not args.quiet and (k % 100 == 0 or k == len(todo)):
-                    el = time.perf_counter() - start
-                    print(f"perceive: {k}/{len(todo)} rooms, {el:.0f} s ({el / k:.2f} s per room)", flush=True)
+        try:
+            with open(path, "a", encoding="utf-8") as fh, local_pool(args.workers) as pool:
+                jobs = pool.map(_perceive_job, [(s, args.seed, str(assets_dir)) for s in todo], chunksize=4)
+                for k, (scene_id, line, problem) in enumerate(jobs, 1):
+                    if line is not None:
+                        fh.write(line + "\n")
+                        fh.flush()
+                        n_ok += 1
+                    if problem:
+                        problems.append(problem)
+                        print(f"perceive: skipped {problem}", file=sys.stderr, flush=True)
+                    if not args.quiet and (k % 100 == 0 or k == len(todo)):
+                        el = time.perf_counter() - start
+                        print(f"perceive: {k}/{len(todo)} rooms, {el:.0f} s ({el / k:.2f} s per room)", flush=True)
+        except KeyboardInterrupt as e:  # SIGINT, or SIGTERM while the workers run (local_pool ends them)
+            import signal
+
+            signum = getattr(e, "signum", signal.SIGINT)
+            print(f"teleop-sim perceive: interrupted by {signal.Signals(signum).name} after {n_ok} new rooms; every "
+                  f"finished room is kept in {path}, run the same command again to resume", file=sys.stderr)
+            return 128 + signum
     print(f"perceive: wrote {n_ok} rooms to {path}" + (f", skipped {len(problems)}" if problems else "")
           + f" in {time.perf_counter() - start:.1f} s")
     return 0

@@ -67,6 +67,32 @@ def test_perceive_resumes_and_refuses_another_seed(world, capsys):
     assert "another perception configuration or seed" in err and "Traceback" not in err
 
 
+def test_perceive_interrupted_keeps_the_finished_rooms_in_one_line(world, tmp_path, monkeypatch, capsys):
+    """SIGTERM while the workers run: the rooms finished so far stay on disk, one line, exit 128 + 15."""
+    import contextlib
+
+    import teleop_sim.evaluate.workers as workers
+    from teleop_sim.evaluate.workers import SweepInterrupted
+
+    data, _ = world
+    out = tmp_path / "perceived"
+
+    class OneThenSigterm:
+        def map(self, fn, jobs, chunksize=1):
+            jobs = list(jobs)
+            yield fn(jobs[0])
+            raise SweepInterrupted(15)
+
+    monkeypatch.setattr(workers, "local_pool", lambda n: contextlib.nullcontext(OneThenSigterm()))
+    rc = main(["perceive", "--data", str(data), "--category", "diningroom", "--split", "train", "--out", str(out),
+               "--quiet"])
+    err = capsys.readouterr().err
+    assert rc == 128 + 15 and "Traceback" not in err and len(err.strip().splitlines()) == 1
+    assert "interrupted by SIGTERM after 1 new rooms" in err and "run the same command again to resume" in err
+    sp = read_perceived(out, "diningroom", "train")
+    assert len(sp.rooms) == 1 and sp.problems == []
+
+
 def _obj(i, size=1.0):
     return SceneObject(i, "chair", Box([i, 0, 0.5], [size, size, size], 0.0), np.zeros(4, np.float32))
 
