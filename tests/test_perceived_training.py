@@ -183,3 +183,23 @@ def test_train_cli_bad_perceived_dir_is_one_line(world, tmp_path, capsys):
                        "--epochs", "1", "--out", str(tmp_path / "ck"), "--no-progress"])
     err = capsys.readouterr().err
     assert code == 2 and "--perceived directory" in err and "Traceback" not in err
+
+
+@pytest.mark.parametrize("method", ["incremental3d", "baseline1"])
+def test_a_room_the_robot_sent_nothing_for_trains_as_empty(world, method):
+    """The rendered robot sends no update in a few rooms (2 % of the dining rooms): such a room has
+    an empty sequence, takes no loss, and breaks neither regime (Baseline 1 samples a prefix)."""
+    from inc3d.datasets.perceived import TrainingPair
+    from inc3d.train.trainer import Trainer
+
+    data, out = world
+    assets = AssetDatabase.load(data / "assets")
+    train = load_split(data, "diningroom", "train", assets)
+    val = load_split(data, "diningroom", "val", assets)
+    pairs, _ = training_pairs(read_perceived(out, "diningroom", "train").rooms + read_perceived(out, "diningroom", "val").rooms,
+                              train + val)
+    pairs[train[0].scene_id] = TrainingPair([], [], set())
+    cfg = TrainConfig(data=str(data), category="diningroom", method=method, epochs=2, seed=0, out="", batch_size=2,
+                      perceived=str(out), progress=False)
+    net, history = Trainer(cfg, train, val, assets.feature_dim, assets=assets, pairs=pairs).fit()
+    assert len(history) == 2 and all(np.isfinite(h["train_loss"]) for h in history)

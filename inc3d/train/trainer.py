@@ -328,7 +328,8 @@ class Trainer:
                 truth = self.train_seqs[i]
                 noisy = self._train_input(i, int(rng.integers(2**31)))
                 if self.spec.regime == "full":
-                    k = int(rng.integers(1, len(truth) + 1))
+                    # a room the robot sent nothing for (perceived inputs) stays empty: no step, no loss
+                    k = int(rng.integers(1, len(truth) + 1)) if truth else 0
                     truth, noisy = _full_graph_sample(truth, k), _full_graph_sample(noisy, k)
                 else:
                     truth, noisy = merge_steps(truth, n_steps), merge_steps(noisy, n_steps)
