@@ -7,6 +7,7 @@
 # Usage: bash teleop_sim/data/checkpoints/rendered/train_all.sh [DATA_DIR] [OUT_DIR]
 #   DATA_DIR default data/world_big (the world and the perceived sequences are made there when absent);
 #   OUT_DIR default: this script's directory (it rewrites the packaged set in place).
+# RESUME=1 keeps the models already in OUT (their .pt present) and trains only the others.
 # Run from the repository root (it calls `python -m inc3d.cli` / `python -m teleop_sim.cli`).
 set -euo pipefail
 DATA=${1:-data/world_big}
@@ -28,7 +29,13 @@ run() {  # method category seed out; appends "method category seed wall_s" to OU
     --seed "$3" --lr 3e-3 --batch-size 8 --max-rooms "$ROOMS" --max-val-rooms 100 --retrieval 0.2 --retrieval-tau 0.1 --out "$4" --no-progress
   printf '%s\t%s\t%s\t%s\n' "$1" "$2" "$3" "$((SECONDS - t0))" >> "$OUT/train_times.tsv"
 }
-worker() { for job in "$@"; do IFS=: read -r m c s <<<"$job"; d="$OUT"; [ "$s" = 0 ] || d="$OUT/seed$s"; run "$m" "$c" "$s" "$d"; done; }
+worker() {
+  for job in "$@"; do
+    IFS=: read -r m c s <<<"$job"; d="$OUT"; [ "$s" = 0 ] || d="$OUT/seed$s"
+    if [ "${RESUME:-0}" = 1 ] && [ -f "$d/$m-$c.pt" ]; then continue; fi
+    run "$m" "$c" "$s" "$d"
+  done
+}
 worker incremental3d:all:0 incremental3d:livingroom:0 baseline2:livingroom:0 incremental3d:bedroom:0 baseline2:bedroom:0 \
        baseline1:diningroom:0 baseline1:bedroom:0 baseline2:all:0 incremental3d:livingroom:1 baseline2:diningroom:1 incremental3d:diningroom:1 &
 worker incremental3d_nocurriculum:all:0 baseline1:all:0 incremental3d_nocurriculum:livingroom:0 incremental3d:diningroom:0 \
