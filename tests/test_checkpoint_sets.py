@@ -79,8 +79,6 @@ def test_packaged_rendered_set_loads_and_runs():
     Incremental3D and Baseline 2 per category, all trained on perceived inputs with relation pooling."""
     root = resources.checkpoint_dir("rendered")
     paths = sorted(root.glob("*.pt"))
-    if not paths:  # TEMPORARY while the set trains; removed with the commit that adds it
-        pytest.skip(f"no rendered checkpoints in {root} yet")
     assert {p.stem for p in paths} == {f"{m}-{c}" for m in TRAINED for c in ("bedroom", "livingroom", "diningroom", "all")}
     seeds = sorted((root / "seed1").glob("*.pt"))
     assert {p.stem for p in seeds} == {f"{m}-{c}" for m in ("incremental3d", "baseline2")
