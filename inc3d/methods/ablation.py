@@ -72,33 +72,36 @@ def pool_free_net(net):
     return view
 
 
-def _without_pooling(generator):
+def _network_of(generator, field: str, mode: str, what: str):
+    """The generator's name and network config, or AblationNotApplicable when it has no
+    :class:`inc3d.nn.SceneGraphNet` whose config has ``field``."""
     name = getattr(generator, "name", type(generator).__name__)
-    net = getattr(generator, "net", None)
-    config = getattr(net, "config", None)
-    if config is None or not hasattr(config, "pool_same_class"):
-        raise AblationNotApplicable(f"method {name!r}: no network whose relations could be removed "
-                                    f"(no_graph needs a generator over an inc3d.nn.SceneGraphNet)")
+    config = getattr(getattr(generator, "net", None), "config", None)
+    if config is None or not hasattr(config, field):
+        raise AblationNotApplicable(f"method {name!r}: no network {what} "
+                                    f"({mode} needs a generator over an inc3d.nn.SceneGraphNet)")
+    return name, config
+
+
+def _on_view(generator, view):
+    """A copy of ``generator`` over ``view(generator.net)``; the wrapped generator is left as it was."""
     gen = copy.copy(generator)
-    gen.net = pool_free_net(net)
+    gen.net = view(generator.net)
     gen.reset()
     return gen
+
+
+def _without_pooling(generator):
+    _network_of(generator, "pool_same_class", "no_graph", "whose relations could be removed")
+    return _on_view(generator, pool_free_net)
 
 
 def _without_context(generator):
-    name = getattr(generator, "name", type(generator).__name__)
-    net = getattr(generator, "net", None)
-    config = getattr(net, "config", None)
-    if config is None or not hasattr(config, "context"):
-        raise AblationNotApplicable(f"method {name!r}: no network with a context to remove "
-                                    f"(no_context needs a generator over an inc3d.nn.SceneGraphNet)")
+    name, config = _network_of(generator, "context", "no_context", "with a context to remove")
     if config.context == "none":
         raise AblationNotApplicable(f"method {name!r}: its network has no context (context 'none', E_g = 0 "
                                     f"already), so no_context does not apply")
-    gen = copy.copy(generator)  # the wrapped generator is left as it was
-    gen.net = context_free_net(net)
-    gen.reset()
-    return gen
+    return _on_view(generator, context_free_net)
 
 
 class GraphAblation(Generator):

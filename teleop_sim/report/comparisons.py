@@ -112,6 +112,18 @@ def seed_half_ranges(seed0: pd.DataFrame, seed1: pd.DataFrame, columns) -> dict[
     return {c: float((both[f"{c} s0"] - both[f"{c} s1"]).abs().max() / 2) if len(both) else 0.0 for c in columns}
 
 
+def _leg_accuracy(legs: dict, key: str, main_objects: pd.DataFrame):
+    """``(main accuracy on the leg's sessions, the leg's accuracy, number of sessions)`` of the
+    methods the leg ran, or None when the leg is absent or empty."""
+    o = _objects(legs[key]) if key in legs else None
+    if o is None or not len(o):
+        return None
+    sess = set(o["session"])
+    other = accuracy_by_method(o)
+    mine = accuracy_by_method(main_objects, sess)
+    return mine[mine["method"].isin(set(other["method"]))], other, len(sess)
+
+
 def comparison_sections(main_objects: pd.DataFrame, run: dict, section) -> list[str]:
     """The report sections of the comparison legs named in ``run['comparisons']`` (absent: none).
 
@@ -139,40 +151,32 @@ def comparison_sections(main_objects: pd.DataFrame, run: dict, section) -> list[
             f"robot perceives; oracle: set `oracle`, trained on ground truth with Gaussian noise). Errors as in "
             f"Tables 2 and 3 (E in cm / deg, CD in m)."))
 
-    o = _objects(legs["oracle_set"]) if "oracle_set" in legs else None
-    if o is not None and len(main):
-        sess = set(o["session"])
-        mine = accuracy_by_method(main_objects, sess)
-        other = accuracy_by_method(o)
-        learned = set(other["method"])
-        t = side_by_side(mine[mine["method"].isin(learned)], other, "rendered set", "oracle set",
+    leg = _leg_accuracy(legs, "oracle_set", main_objects)
+    if leg is not None and len(main):
+        mine, other, n_sess = leg
+        t = side_by_side(mine, other, "rendered set", "oracle set",
                          columns=("E_pos cm", "E_size cm", "E_ang deg", "CD m", "F-score", "retrieval acc"))
         out.append(section(
             "Training on perceived inputs: rendered set against oracle set, same sessions", tables.markdown(t, **fmt),
-            f"The rendered robot's sessions ({len(sess)}) played through the checkpoints trained on what the rendered "
+            f"The rendered robot's sessions ({n_sess}) played through the checkpoints trained on what the rendered "
             "robot perceives in the training rooms (`rendered` set) and through those trained on ground truth "
             "with Gaussian noise (`oracle` set, evaluated with `--allow-perception-mismatch`). Same training "
             "rooms, same loss; the inputs differ, and the rendered set's network has relation pooling "
             "(docs/model.md), which the oracle set predates."))
 
-    o = _objects(legs["all_models"]) if "all_models" in legs else None
-    if o is not None and len(main):
-        sess = set(o["session"])
-        mine = accuracy_by_method(main_objects, sess)
-        other = accuracy_by_method(o)
-        t = side_by_side(mine[mine["method"].isin(set(other["method"]))], other, "per category", "all model")
+    leg = _leg_accuracy(legs, "all_models", main_objects)
+    if leg is not None and len(main):
+        mine, other, _ = leg
+        t = side_by_side(mine, other, "per category", "all model")
         out.append(section(
             "Models trained on all categories (the paper's fourth column)", tables.markdown(t, **fmt),
             "Each learned method with its per-category checkpoint (the main tables) and with one checkpoint "
             "trained on the union of the bedroom, living-room and dining-room training rooms (`{method}-all.pt`), "
             "on the same rendered sessions."))
 
-    o = _objects(legs["seed1"]) if "seed1" in legs else None
-    if o is not None and len(main):
-        sess = set(o["session"])
-        s0 = accuracy_by_method(main_objects, sess)
-        s1 = accuracy_by_method(o)
-        s0 = s0[s0["method"].isin(set(s1["method"]))]
+    leg = _leg_accuracy(legs, "seed1", main_objects)
+    if leg is not None and len(main):
+        s0, s1, _ = leg
         cols = ("E_pos cm", "E_size cm", "E_ang deg")
         spread = seed_half_ranges(s0, s1, cols)
         order = "\n".join(f"- {c}: {ordering(main, spread, c)}" for c in cols)
