@@ -90,7 +90,7 @@ def run_perceive(args) -> int:
     from inc3d.assets import AssetDatabase
     from inc3d.datasets.perceived import read_manifest, split_file, write_manifest, done_scene_ids
     from inc3d.datasets.sgfront import load_split
-    from inc3d.errors import InputError, check_input_path
+    from inc3d.errors import InputError, check_input_path, check_output_dir
 
     from teleop_sim.evaluate.workers import local_pool
 
@@ -100,7 +100,7 @@ def run_perceive(args) -> int:
     check_input_path(args.data, "--data directory", kind="dir")
     assets_dir = Path(args.data) / "assets"
     check_input_path(assets_dir, "asset database directory (--data DIR/assets)", kind="dir")
-    out = Path(args.out)
+    out = check_output_dir(args.out, "--out directory", create=False)
     cfg = perception_config()
     source = {"producer": "teleop-sim perceive", "perception_config": cfg.to_dict(), "seed": int(args.seed),
               "data": str(Path(args.data).resolve())}

@@ -203,3 +203,14 @@ def test_a_room_the_robot_sent_nothing_for_trains_as_empty(world, method):
                       perceived=str(out), progress=False)
     net, history = Trainer(cfg, train, val, assets.feature_dim, assets=assets, pairs=pairs).fit()
     assert len(history) == 2 and all(np.isfinite(h["train_loss"]) for h in history)
+
+
+def test_perceive_out_that_is_a_file_is_one_line(world, tmp_path, capsys):
+    data, _ = world
+    f = tmp_path / "file"
+    f.write_text("x")
+    for out, msg in ((f, "exists and is not a directory"), (f / "sub", "is a file, not a directory")):
+        assert main(["perceive", "--data", str(data), "--category", "diningroom", "--split", "train", "--out", str(out),
+                     "--quiet"]) == 2
+        err = capsys.readouterr().err
+        assert f"--out directory {out}" in err and msg in err and "Traceback" not in err
