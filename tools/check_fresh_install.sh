@@ -31,12 +31,16 @@ from teleop_sim.resources import checkpoint_dir
 
 repo, pkg = Path(sys.argv[1]).resolve(), Path(teleop_sim.__file__).resolve().parent
 assert not pkg.is_relative_to(repo), f"imported the checkout ({pkg}), not the installed package"
-traces, ckpt = default_traces_dir().resolve(), checkpoint_dir().resolve()
+traces = default_traces_dir().resolve()
 missing = [rel for rel in TRACE_NAMES.values() if not (traces / rel).is_file()]
 assert traces.is_relative_to(pkg) and not missing, f"traces {traces}: missing {missing}"
 assert (traces / "SOURCE.md").is_file() and (traces / "mahimahi" / "COPYING.GPL-3").is_file()
-assert ckpt.is_relative_to(pkg) and len(list(ckpt.glob("*.pt"))) == 12, f"checkpoints {ckpt}"
-print(f"[fresh-install] package {pkg}: {len(TRACE_NAMES)} traces, 12 checkpoints")
+# both checkpoint sets: oracle 12 models, rendered 16 + 6 second-seed models in seed1/
+for name, pattern, n in (("oracle", "*.pt", 12), ("rendered", "*.pt", 16), ("rendered", "seed1/*.pt", 6)):
+    ckpt = checkpoint_dir(name).resolve()
+    got = len(list(ckpt.glob(pattern)))
+    assert ckpt.is_relative_to(pkg) and got == n, f"checkpoints {ckpt}/{pattern}: {got}, expected {n}"
+print(f"[fresh-install] package {pkg}: {len(TRACE_NAMES)} traces, checkpoints oracle 12, rendered 16 + seed1 6")
 EOF
 
 "${clean_env[@]}" "$tmp/venv/bin/teleop-sim" run "$@"
