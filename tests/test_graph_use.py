@@ -268,6 +268,16 @@ def test_measure_session_and_tables():
     assert sib.loc[("Passthrough (robot estimates)", "no sibling"), "objects"] == 2
     text = markdown_tables(df)
     assert "71.4 % of the robot's paired objects" in text and "| Incremental3D | no edges | 7 |" in text
+    from teleop_sim.evaluate.graph_use import sibling_by_category
+    cat = sibling_by_category(df).set_index(["category", "method"])
+    (room,) = set(df["room_type"])
+    row = cat.loc[(room, "Incremental3D")]
+    assert row["objects"] == 5 and row["siblings %"] == pytest.approx(100 * 5 / 7)
+    sib = df[(df["method"] == "incremental3d") & df["has_sibling"]]
+    assert row["ΔE_size cm no graph"] == pytest.approx(sib[sib["mode"] == "no_graph"]["e_size_cm"].mean()
+                                                        - sib[sib["mode"] == "full"]["e_size_cm"].mean())
+    assert cat.loc[(room, "Passthrough (robot estimates)"), "E_size cm"] == pytest.approx(6.0)
+    assert "per room category" in text
 
 
 def test_no_graph_also_switches_off_the_same_class_pooling():

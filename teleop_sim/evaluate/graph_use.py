@@ -25,7 +25,8 @@ upper bound of what relations between identical objects could give a method.
 
 Output: ``OUT/graph_use.parquet``, one row per (session, method, mode, paired object) with the
 predicted box, the errors and ``has_sibling``; ``OUT/graph_use.json``, the job (logs, methods,
-checkpoints, wall time). :func:`graph_use_table` and :func:`sibling_table` turn the rows into the
+checkpoints, wall time). :func:`graph_use_table`, :func:`sibling_table` and
+:func:`sibling_by_category` turn the rows into the
 report's tables (docs/evaluation.md, "Graph use").
 """
 
@@ -322,6 +323,47 @@ def sibling_table(rows):
     return pd.DataFrame(out)
 
 
+def sibling_by_category(rows):
+    """The objects *with* an identical sibling, per room category and method: where relations can
+    carry information, does removing them cost anything?
+
+    Columns: ``category``, ``method``, ``objects`` (with a sibling), ``siblings %`` (of the
+    category's paired objects), ``E_size cm`` of the full graph, ``ΔE_size cm no edges`` and
+    ``ΔE_size cm no graph`` (ablated minus full over the objects both runs placed; NaN where the
+    mode did not run); the passthrough and the truth-grouped sibling-mean reference have only
+    ``E_size cm``.
+    """
+    import pandas as pd
+
+    from teleop_sim.report.tables import _order, label
+
+    full = rows[rows["mode"] == "full"]
+    names = {SIBLING_MEAN: "robot sizes averaged over identical siblings (truth grouping)"}
+    order = [m for m in _order(full["method"]) if m not in ("passthrough", SIBLING_MEAN)]
+    order += [m for m in ("passthrough", SIBLING_MEAN) if m in set(full["method"])]
+    key = ["session", "method", "object_id"]
+    out = []
+    for cat in sorted(full["room_type"].unique()):
+        pt = full[(full["method"] == "passthrough") & (full["room_type"] == cat)]
+        share = 100 * _mean(pt["has_sibling"]) if len(pt) else math.nan
+        for m in order:
+            sel = (rows["method"] == m) & (rows["room_type"] == cat) & rows["has_sibling"]
+            g = rows[sel & (rows["mode"] == "full")]
+            if g.empty:
+                continue
+            row = {"category": cat, "method": names.get(m, label(m)), "objects": int(len(g)), "siblings %": share,
+                   "E_size cm": _mean(g["e_size_cm"])}
+            for mode in ("no_edges", "no_graph"):
+                ab = rows[sel & (rows["mode"] == mode)]
+                if ab.empty:
+                    row[f"ΔE_size cm {mode.replace('_', ' ')}"] = math.nan
+                    continue
+                f, a = g.set_index(key).align(ab.set_index(key), join="inner", axis=0)
+                row[f"ΔE_size cm {mode.replace('_', ' ')}"] = _mean(a["e_size_cm"]) - _mean(f["e_size_cm"])
+            out.append(row)
+    return pd.DataFrame(out)
+
+
 def sibling_share(rows) -> float:
     """Fraction of the passthrough's paired objects that have an identical sibling."""
     p = rows[(rows["method"] == "passthrough") & (rows["mode"] == "full")]
@@ -341,7 +383,10 @@ def markdown_tables(rows) -> str:
             + markdown(graph_use_table(rows), 2, col_digits=DIGITS)
             + f"\n\nObjects with an identical sibling in their room ({100 * sibling_share(rows):.1f} % of the "
               "robot's paired objects) against those without, full graph:\n\n"
-            + markdown(sibling_table(rows), 2, col_digits=DIGITS))
+            + markdown(sibling_table(rows), 2, col_digits=DIGITS)
+            + "\n\nThe objects with an identical sibling, per room category (the size-error change when the edges, "
+              "or the edges and the same-class pooling, are removed):\n\n"
+            + markdown(sibling_by_category(rows), 2, col_digits=DIGITS))
 
 
 # -- command line ----------------------------------------------------------------------------------
