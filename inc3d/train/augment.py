@@ -43,6 +43,12 @@ class InputNoiseConfig:
         if not 0 < self.min_size_fraction <= 1:
             raise ValueError(f"min_size_fraction must be in (0, 1], got {self.min_size_fraction}")
 
+    def scaled(self, factor: float) -> "InputNoiseConfig":
+        """The same noise with every standard deviation multiplied by ``factor`` (>= 0);
+        ``min_size_fraction`` unchanged."""
+        return replace(self, position_sigma=self.position_sigma * factor, size_sigma=self.size_sigma * factor,
+                       yaw_sigma_deg=self.yaw_sigma_deg * factor, descriptor_sigma=self.descriptor_sigma * factor)
+
     @property
     def is_zero(self) -> bool:
         return self.position_sigma == self.size_sigma == self.yaw_sigma_deg == self.descriptor_sigma == 0

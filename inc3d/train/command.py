@@ -73,8 +73,7 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _config(args: argparse.Namespace, base: InputNoiseConfig, s: float) -> TrainConfig:
-    noise = InputNoiseConfig(base.position_sigma * s, base.size_sigma * s, base.yaw_sigma_deg * s,
-                             base.descriptor_sigma * s)
+    noise = base.scaled(s)
     return TrainConfig(
         data=args.data, category=args.category, method=args.method, epochs=args.epochs, seed=args.seed,
         out=args.out, lr=args.lr, batch_size=args.batch_size, weight_decay=args.weight_decay,

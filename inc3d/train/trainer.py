@@ -34,7 +34,7 @@ import json
 import math
 import os
 import time
-from dataclasses import asdict, dataclass, field, replace
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Sequence
 
@@ -284,7 +284,8 @@ class Trainer:
         self.model_config = ModelConfig(**{**config.model.to_dict(), "context": self.spec.context})
         self.curriculum = CurriculumConfig(**{**config.curriculum.to_dict(), "enabled": self.spec.curriculum})
         self.stats = NormStats.from_scenes(train_scenes, feature_dim)
-        self.pairs = pairs
+        # extra noise on perceived training inputs (None: the inputs as the robot sent them)
+        self._jitter = config.noise.scaled(config.perceived_jitter) if config.perceived_jitter > 0 else None
         if pairs is not None:
             missing = [s.scene_id for s in list(train_scenes) + list(val_scenes) if s.scene_id not in pairs]
             if missing:
@@ -341,11 +342,8 @@ class Trainer:
         """The inputs of training sequence ``i`` for one epoch (see the class docstring)."""
         if self.train_inputs is None:
             return perturb_sequence(self.train_seqs[i], self.config.noise, seed=seed)
-        if self.config.perceived_jitter > 0:
-            j, n = self.config.perceived_jitter, self.config.noise
-            scaled = replace(n, position_sigma=n.position_sigma * j, size_sigma=n.size_sigma * j,
-                              yaw_sigma_deg=n.yaw_sigma_deg * j, descriptor_sigma=n.descriptor_sigma * j)
-            return perturb_sequence(self.train_inputs[i], scaled, seed=seed)
+        if self._jitter is not None:
+            return perturb_sequence(self.train_inputs[i], self._jitter, seed=seed)
         return self.train_inputs[i]
 
     def _val_batches(self) -> list[list[list[StepBatch]]]:
