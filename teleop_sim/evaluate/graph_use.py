@@ -286,6 +286,35 @@ def graph_use_table(rows):
     return pd.DataFrame(out)
 
 
+#: the reference row's name in the sibling tables
+SIBLING_MEAN_LABEL = "robot sizes averaged over identical siblings (truth grouping)"
+
+
+def _sibling_methods(full) -> list[str]:
+    """The methods of the full-graph rows, learned ones first, then passthrough and the reference."""
+    from teleop_sim.report.tables import _order
+
+    order = [m for m in _order(full["method"]) if m not in ("passthrough", SIBLING_MEAN)]
+    return order + [m for m in ("passthrough", SIBLING_MEAN) if m in set(full["method"])]
+
+
+def _size_deltas(rows, sel, g, modes) -> dict:
+    """``ΔE_size cm {mode}`` of each ablation mode over the rows ``sel`` (a mask of ``rows``)
+    against their full-graph rows ``g``, over the objects both runs placed; NaN where the mode did
+    not run."""
+    key = ["session", "method", "object_id"]
+    out = {}
+    for mode in modes:
+        col = f"ΔE_size cm {mode.replace('_', ' ')}"
+        ab = rows[sel & (rows["mode"] == mode)]
+        if ab.empty:
+            out[col] = math.nan
+            continue
+        f, a = g.set_index(key).align(ab.set_index(key), join="inner", axis=0)
+        out[col] = _mean(a["e_size_cm"]) - _mean(f["e_size_cm"])
+    return out
+
+
 def sibling_table(rows):
     """Objects with an identical sibling in their room against those without, per method (full
     graph), with the passthrough and the truth-grouped sibling-mean reference.
@@ -297,28 +326,18 @@ def sibling_table(rows):
     """
     import pandas as pd
 
-    from teleop_sim.report.tables import _order, label
+    from teleop_sim.report.tables import label
 
     full = rows[rows["mode"] == "full"]
-    order = [m for m in _order(full["method"]) if m not in ("passthrough", SIBLING_MEAN)]
-    order += [m for m in ("passthrough", SIBLING_MEAN) if m in set(full["method"])]
-    names = {SIBLING_MEAN: "robot sizes averaged over identical siblings (truth grouping)"}
-    key = ["session", "method", "object_id"]
     out = []
-    for m in order:
+    for m in _sibling_methods(full):
         for flag, group in ((True, "with sibling"), (False, "no sibling")):
             g = full[(full["method"] == m) & (full["has_sibling"] == flag)]
-            row = {"method": names.get(m, label(m)), "group": group, "objects": int(len(g)),
-                   "E_pos cm": _mean(g["e_pos_cm"]), "E_size cm": _mean(g["e_size_cm"]),
+            row = {"method": SIBLING_MEAN_LABEL if m == SIBLING_MEAN else label(m), "group": group,
+                   "objects": int(len(g)), "E_pos cm": _mean(g["e_pos_cm"]), "E_size cm": _mean(g["e_size_cm"]),
                    "E_ang deg": _mean(g["e_ang_deg"]), "retrieval %": 100 * _mean(g["same_asset"])}
-            for mode in ("no_edges", "no_context", "no_graph"):
-                ab = rows[(rows["method"] == m) & (rows["mode"] == mode) & (rows["has_sibling"] == flag)]
-                col = f"ΔE_size cm {mode.replace('_', ' ')}"
-                if ab.empty:
-                    row[col] = math.nan
-                    continue
-                f, a = g.set_index(key).align(ab.set_index(key), join="inner", axis=0)
-                row[col] = _mean(a["e_size_cm"]) - _mean(f["e_size_cm"])
+            sel = (rows["method"] == m) & (rows["has_sibling"] == flag)
+            row.update(_size_deltas(rows, sel, g, ("no_edges", "no_context", "no_graph")))
             out.append(row)
     return pd.DataFrame(out)
 
@@ -335,32 +354,20 @@ def sibling_by_category(rows):
     """
     import pandas as pd
 
-    from teleop_sim.report.tables import _order, label
+    from teleop_sim.report.tables import label
 
     full = rows[rows["mode"] == "full"]
-    names = {SIBLING_MEAN: "robot sizes averaged over identical siblings (truth grouping)"}
-    order = [m for m in _order(full["method"]) if m not in ("passthrough", SIBLING_MEAN)]
-    order += [m for m in ("passthrough", SIBLING_MEAN) if m in set(full["method"])]
-    key = ["session", "method", "object_id"]
     out = []
     for cat in sorted(full["room_type"].unique()):
-        pt = full[(full["method"] == "passthrough") & (full["room_type"] == cat)]
-        share = 100 * _mean(pt["has_sibling"]) if len(pt) else math.nan
-        for m in order:
+        share = 100 * sibling_share(rows[rows["room_type"] == cat])
+        for m in _sibling_methods(full):
             sel = (rows["method"] == m) & (rows["room_type"] == cat) & rows["has_sibling"]
             g = rows[sel & (rows["mode"] == "full")]
             if g.empty:
                 continue
-            row = {"category": cat, "method": names.get(m, label(m)), "objects": int(len(g)), "siblings %": share,
-                   "E_size cm": _mean(g["e_size_cm"])}
-            for mode in ("no_edges", "no_graph"):
-                ab = rows[sel & (rows["mode"] == mode)]
-                if ab.empty:
-                    row[f"ΔE_size cm {mode.replace('_', ' ')}"] = math.nan
-                    continue
-                f, a = g.set_index(key).align(ab.set_index(key), join="inner", axis=0)
-                row[f"ΔE_size cm {mode.replace('_', ' ')}"] = _mean(a["e_size_cm"]) - _mean(f["e_size_cm"])
-            out.append(row)
+            out.append({"category": cat, "method": SIBLING_MEAN_LABEL if m == SIBLING_MEAN else label(m),
+                        "objects": int(len(g)), "siblings %": share, "E_size cm": _mean(g["e_size_cm"]),
+                        **_size_deltas(rows, sel, g, ("no_edges", "no_graph"))})
     return pd.DataFrame(out)
 
 
