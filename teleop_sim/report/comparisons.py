@@ -33,11 +33,12 @@ LEGS = (("oracle_robot", "oracle robot"), ("oracle_set", "oracle set on the rend
 
 
 def _objects(results_dir) -> pd.DataFrame | None:
+    from teleop_sim.evaluate.session import EvaluationError
     from teleop_sim.evaluate.sweep import read_results
 
     try:
         return read_results(results_dir)["objects"]
-    except Exception:  # absent or empty leg: no table  # noqa: BLE001
+    except EvaluationError:  # a leg with no finished unit: no table
         return None
 
 
