@@ -13,8 +13,8 @@ Checkpoint sets (:data:`CHECKPOINT_SETS`, set name -> the perception mode its mo
 for): ``oracle`` (``checkpoints/oracle``: trained on Gaussian-perturbed ground truth, what the
 oracle robot sends) and ``rendered`` (``checkpoints/rendered``: trained on sessions perceived by
 the rendered robot, Algorithm 2). The evaluator uses the set of a log's perception mode
-(:func:`checkpoint_set_for`). A set's directory may be absent (the ``rendered`` set ships once it
-has been trained): :func:`require_checkpoint_set` says so in one line. The environment variable
+(:func:`checkpoint_set_for`). A set's directory may be absent (a build without it, or an
+environment override pointing nowhere): :func:`require_checkpoint_set` says so in one line. The environment variable
 ``TELEOP_SIM_CHECKPOINTS_<SET>`` (e.g. ``TELEOP_SIM_CHECKPOINTS_RENDERED=/data/my-rendered-set``)
 points one set at another directory (a set trained elsewhere; the tests).
 
@@ -37,12 +37,6 @@ from pathlib import Path
 CHECKPOINT_SETS: dict[str, str] = {
     "oracle": "oracle",
     "rendered": "rendered",
-}
-
-#: What each set's models were trained on (help texts, docs).
-CHECKPOINT_SET_DESCRIPTIONS: dict[str, str] = {
-    "oracle": "procedural rooms with the oracle robot's input noise (inc3d.train.augment defaults)",
-    "rendered": "procedural rooms as perceived by the rendered robot (Algorithm 2 on rendered RGB-D)",
 }
 
 #: The set of a session without perception metadata (an oracle log) and of ``checkpoint_dir()``.
